@@ -1,0 +1,89 @@
+//! The `telar` command line: `run`, `validate`, `bench`.
+
+mod bench;
+mod run;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Mass-spring cloth simulation.
+#[derive(Debug, Parser)]
+#[command(name = "telar", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a spec to its end: trajectory.xyz, series.csv, summary.json.
+    Run {
+        /// The cloth spec (JSON).
+        spec: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Check a spec and print what it describes, or what is wrong with it.
+    Validate {
+        /// The cloth spec (JSON).
+        spec: PathBuf,
+    },
+    /// Particle-steps per second on the standard workload, beside the
+    /// reference C program.
+    Bench {
+        /// Grid sizes N (N x N particles).
+        #[arg(long, value_delimiter = ',', default_value = "16,64,256")]
+        sizes: Vec<u32>,
+        /// Thread counts.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Integrators.
+        #[arg(long, value_delimiter = ',', default_value = "beeman,symplectic_euler")]
+        methods: Vec<String>,
+        /// Particle-steps per measurement (sets the step count per size).
+        #[arg(long, default_value_t = 1e8)]
+        work: f64,
+        /// Folder with the reference's build.sh (default: shared/bench/ceiling
+        /// beside or inside the working directory, or $TELAR_CEILING_DIR).
+        #[arg(long)]
+        ceiling: Option<PathBuf>,
+        /// Skip the reference program.
+        #[arg(long)]
+        no_ceiling: bool,
+    },
+}
+
+/// Dispatch a parsed command line.
+pub fn main(cli: Cli) -> ExitCode {
+    match cli.command {
+        Command::Run {
+            spec,
+            out,
+            threads,
+            quiet,
+        } => run::run(&spec, out, threads, quiet),
+        Command::Validate { spec } => run::validate(&spec),
+        Command::Bench {
+            sizes,
+            threads,
+            methods,
+            work,
+            ceiling,
+            no_ceiling,
+        } => bench::bench(&sizes, &threads, &methods, work, ceiling, no_ceiling),
+    }
+}
+
+/// Default worker threads: the machine's cores.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}

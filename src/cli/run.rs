@@ -1,0 +1,102 @@
+//! `telar run` and `telar validate`.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use crate::cloth::params::stable_dt;
+use crate::cloth::{ClothSpec, Params};
+use crate::run::{RunOptions, RunStatus};
+
+/// Exit code of a spec that does not validate (or cannot be read).
+pub const EXIT_BAD_SPEC: u8 = 2;
+/// Exit code of a run that diverged.
+pub const EXIT_DIVERGED: u8 = 3;
+
+fn load(path: &Path) -> Result<(ClothSpec, Params), ExitCode> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: cannot read spec {}: {e}", path.display());
+            return Err(ExitCode::from(EXIT_BAD_SPEC));
+        }
+    };
+    Params::from_json(&text).map_err(|e| {
+        eprintln!("error: invalid spec {}:", path.display());
+        for fe in &e.errors {
+            eprintln!("  {fe}");
+        }
+        ExitCode::from(EXIT_BAD_SPEC)
+    })
+}
+
+pub fn run(spec_path: &Path, out: PathBuf, threads: Option<usize>, quiet: bool) -> ExitCode {
+    let (spec, params) = match load(spec_path) {
+        Ok(x) => x,
+        Err(code) => return code,
+    };
+    let opts = RunOptions {
+        out,
+        threads: threads.unwrap_or_else(super::default_threads),
+        progress: !quiet && std::io::stderr().is_terminal(),
+    };
+    match crate::run::run(&spec, params, &opts) {
+        Ok(summary) => {
+            let rest = summary
+                .time_to_rest
+                .map_or("not reached".to_string(), |t| format!("{t} s"));
+            eprintln!(
+                "{:?}: {} steps, {} s simulated in {:.3} s wall ({:.3e} particle-steps/s), {} frames, rest {rest}; wrote {}",
+                summary.status,
+                summary.steps,
+                summary.simulated_time,
+                summary.wall_time,
+                summary.particle_steps_per_second,
+                summary.frames,
+                opts.out.display()
+            );
+            if summary.status == RunStatus::Diverged {
+                if let Some(e) = &summary.error {
+                    eprintln!("error: {e}");
+                }
+                return ExitCode::from(EXIT_DIVERGED);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+pub fn validate(spec_path: &Path) -> ExitCode {
+    let (_, p) = match load(spec_path) {
+        Ok(x) => x,
+        Err(code) => return code,
+    };
+    let bound = stable_dt(
+        p.method,
+        p.nx,
+        p.ny,
+        p.topology,
+        p.stiffness,
+        p.damper,
+        p.damping + p.viscosity,
+        p.mass,
+    );
+    println!(
+        "ok: {} x {} particles, {} pinned, topology {}, {} at dt = {:e} s (stable below {:.4e} s: {}), {} steps, a frame every {} steps",
+        p.nx,
+        p.ny,
+        p.pins.len(),
+        p.topology.neighbours(),
+        p.method.name(),
+        p.dt,
+        bound.dt_max,
+        bound.explain,
+        p.steps,
+        p.record_every
+    );
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,8 @@
+//! Gravity: `F = m g`, the same on every particle.
+
+/// Set `f` to the weight `m g` (gravity is the first force of a row).
+pub fn set_row(mass: f64, g: [f64; 3], f: [&mut [f64]; 3]) {
+    for (fc, gc) in f.into_iter().zip(g) {
+        fc.fill(mass * gc);
+    }
+}

@@ -1,0 +1,44 @@
+//! Gusty wind: a seeded random walk of the fluid velocity (model.md section 3).
+//!
+//! Before every step whose index is a positive multiple of `every_steps`,
+//! each component of `u` moves by `+step` or `-step` with equal odds,
+//! independently, and is clamped to `[-max, +max]` for that component. The
+//! report's listing clamps z to `+max` on both sides; telar clamps every
+//! component symmetrically. Draws come from ChaCha8 seeded by the spec's
+//! `seed`, so the walk repeats bit for bit.
+
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::cloth::params::Gusts;
+
+/// The walk's state.
+#[derive(Debug, Clone)]
+pub struct GustWalk {
+    params: Gusts,
+    rng: ChaCha8Rng,
+}
+
+impl GustWalk {
+    /// A walk seeded by `seed`.
+    pub fn new(params: Gusts, seed: u64) -> Self {
+        Self {
+            params,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    /// Advance `u` if step `step` is a move of the walk; true if it moved.
+    pub fn before_step(&mut self, step: u64, u: &mut Vector3<f64>) -> bool {
+        if step == 0 || step % self.params.every_steps != 0 {
+            return false;
+        }
+        for c in 0..3 {
+            let sign = if self.rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+            let max = self.params.max[c];
+            u[c] = (u[c] + sign * self.params.step[c]).clamp(-max, max);
+        }
+        true
+    }
+}

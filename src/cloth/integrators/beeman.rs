@@ -1,0 +1,115 @@
+//! Beeman's predictor-corrector, exactly as the report gives it.
+//!
+//! ```text
+//! x(t+dt)      = x + v dt + (2/3) a dt² - (1/6) a(t-dt) dt²
+//! v_pred(t+dt) = v + (3/2) a dt - (1/2) a(t-dt) dt
+//! a(t+dt)      = F(x(t+dt), v_pred(t+dt)) / m
+//! v(t+dt)      = v + (5/12) a(t+dt) dt + (2/3) a dt - (1/12) a(t-dt) dt
+//! ```
+//!
+//! One force evaluation per step. Positions are those of Verlet (global
+//! order 2); the corrected velocity is locally third order. Velocity-dependent
+//! forces (drag, wind, dampers) see the predicted velocity. Stable for
+//! `omega dt < 2`.
+//!
+//! Bootstrap (the report's `eulerPos`/`eulerVel`): the first step needs
+//! `a(-dt)`, found by one Euler step backwards from the initial state:
+//! `x(-dt) = x - v dt + a dt²/2`, `v(-dt) = v - a dt`, `a(-dt) = F(x(-dt), v(-dt)) / m`.
+//!
+//! Reference: D. Beeman, J. Comput. Phys. 20 (1976) 130.
+
+use rayon::prelude::*;
+
+use super::{Integrator, zip2_mut};
+use crate::cloth::forces::ForceModel;
+use crate::cloth::spec::Method;
+use crate::cloth::state::{Field3, State, split_row_mut};
+
+/// Beeman state: current and previous acceleration, scratch.
+#[derive(Debug, Clone)]
+pub struct Beeman {
+    a: Field3,
+    a_prev: Field3,
+    v_pred: Field3,
+    a_next: Field3,
+    started: bool,
+}
+
+impl Beeman {
+    pub fn new(nx: usize, ny: usize) -> Self {
+        Self {
+            a: Field3::zeros(nx, ny),
+            a_prev: Field3::zeros(nx, ny),
+            v_pred: Field3::zeros(nx, ny),
+            a_next: Field3::zeros(nx, ny),
+            started: false,
+        }
+    }
+
+    fn bootstrap(&mut self, s: &State, forces: &mut ForceModel, dt: f64) {
+        forces.accelerations(&s.x, &s.v, &mut self.a);
+        // x(-dt) into a_next, v(-dt) into v_pred (both scratch here).
+        let chunk = forces.split.elems;
+        let (x, v, a) = (s.x.flat(), s.v.flat(), self.a.flat());
+        zip2_mut(chunk, &mut self.a_next, &mut self.v_pred, |o, xp, vp| {
+            for m in 0..xp.len() {
+                xp[m] = x[o + m] - v[o + m] * dt + 0.5 * a[o + m] * dt * dt;
+                vp[m] = v[o + m] - a[o + m] * dt;
+            }
+        });
+        forces.accelerations(&self.a_next, &self.v_pred, &mut self.a_prev);
+        self.started = true;
+    }
+}
+
+impl Integrator for Beeman {
+    fn method(&self) -> Method {
+        Method::Beeman
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+    }
+
+    fn step(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64) {
+        if !self.started {
+            self.bootstrap(s, forces, dt);
+        }
+        let chunk = forces.split.elems;
+        let dt2 = dt * dt;
+        {
+            let (v, a, ap) = (s.v.flat(), self.a.flat(), self.a_prev.flat());
+            zip2_mut(chunk, &mut s.x, &mut self.v_pred, |o, x, vp| {
+                for m in 0..x.len() {
+                    let (vi, ai, api) = (v[o + m], a[o + m], ap[o + m]);
+                    x[m] += vi * dt + (2.0 / 3.0 * ai - 1.0 / 6.0 * api) * dt2;
+                    vp[m] = vi + (1.5 * ai - 0.5 * api) * dt;
+                }
+            });
+        }
+        forces.prepare(&s.x);
+        let (x, vp) = (&s.x, &self.v_pred);
+        let (a, ap) = (&self.a, &self.a_prev);
+        let nx = x.nx();
+        let len = x.row_len();
+        let f = &*forces;
+        s.v.flat_mut()
+            .par_chunks_mut(len)
+            .zip(self.a_next.flat_mut().par_chunks_mut(len))
+            .with_min_len(f.split.rows)
+            .enumerate()
+            .for_each(|(j, (v_block, an_block))| {
+                f.accel_row(j, x, vp, split_row_mut(an_block, nx));
+                let a_block = &a.flat()[j * len..(j + 1) * len];
+                let ap_block = &ap.flat()[j * len..(j + 1) * len];
+                for m in 0..len {
+                    v_block[m] += (5.0 / 12.0 * an_block[m] + 2.0 / 3.0 * a_block[m]
+                        - 1.0 / 12.0 * ap_block[m])
+                        * dt;
+                }
+            });
+        // a_prev <- a, a <- a_next, a_next <- (old a_prev, now scratch).
+        std::mem::swap(&mut self.a_prev, &mut self.a);
+        std::mem::swap(&mut self.a, &mut self.a_next);
+    }
+}

@@ -1,0 +1,55 @@
+//! Time integration (model.md section 4): one trait, one file per method.
+//!
+//! | method | file | order | force evaluations per step |
+//! |---|---|---|---|
+//! | Beeman predictor-corrector | `beeman.rs` | 2 (positions), 3 local in v | 1 |
+//! | symplectic (semi-implicit) Euler | `symplectic_euler.rs` | 1 | 1 |
+//! | velocity Verlet | `verlet.rs` | 2 | 1 |
+//! | classic Runge-Kutta | `rk4.rs` | 4 | 4 |
+//!
+//! A new method is one file and one arm in [`new_integrator`].
+
+pub mod beeman;
+pub mod rk4;
+pub mod symplectic_euler;
+pub mod verlet;
+
+use rayon::prelude::*;
+
+use super::forces::ForceModel;
+use super::spec::Method;
+use super::state::{Field3, State};
+
+/// One time-stepping scheme. It may keep history (Beeman's previous
+/// acceleration); [`Integrator::reset`] forgets it after the state was
+/// changed from outside.
+pub trait Integrator: Send + std::fmt::Debug {
+    /// Which method this is.
+    fn method(&self) -> Method;
+    /// Advance `state` by `dt` under `forces`.
+    fn step(&mut self, state: &mut State, forces: &mut ForceModel, dt: f64);
+    /// Forget any history; the next step starts afresh from the state.
+    fn reset(&mut self);
+}
+
+/// The integrator for `method`, with buffers for an `nx x ny` grid.
+pub fn new_integrator(method: Method, nx: usize, ny: usize) -> Box<dyn Integrator> {
+    match method {
+        Method::Beeman => Box::new(beeman::Beeman::new(nx, ny)),
+        Method::SymplecticEuler => Box::new(symplectic_euler::SymplecticEuler::new(nx, ny)),
+        Method::VelocityVerlet => Box::new(verlet::VelocityVerlet::new(nx, ny)),
+        Method::Rk4 => Box::new(rk4::Rk4::new(nx, ny)),
+    }
+}
+
+/// Run `f(offset, out_a, out_b)` over matching chunks of two fields, in parallel.
+pub(crate) fn zip2_mut<F>(chunk: usize, a: &mut Field3, b: &mut Field3, f: F)
+where
+    F: Fn(usize, &mut [f64], &mut [f64]) + Sync,
+{
+    a.flat_mut()
+        .par_chunks_mut(chunk)
+        .zip(b.flat_mut().par_chunks_mut(chunk))
+        .enumerate()
+        .for_each(|(n, (ca, cb))| f(n * chunk, ca, cb));
+}

@@ -1,0 +1,84 @@
+//! Velocity Verlet, with a predicted velocity for velocity-dependent forces.
+//!
+//! ```text
+//! x(t+dt)      = x + v dt + a dt² / 2
+//! v_pred       = v + a dt
+//! a(t+dt)      = F(x(t+dt), v_pred) / m
+//! v(t+dt)      = v + (a + a(t+dt)) dt / 2
+//! ```
+//!
+//! Second order; for position-only forces it is the symplectic, time-reversible
+//! Störmer-Verlet scheme (the prediction then plays no part). With drag or
+//! dampers the velocity update is Heun's trapezoid, still second order.
+//! Stable for `omega dt < 2`. One force evaluation per step.
+
+use rayon::prelude::*;
+
+use super::{Integrator, zip2_mut};
+use crate::cloth::forces::ForceModel;
+use crate::cloth::spec::Method;
+use crate::cloth::state::{Field3, State, split_row_mut};
+
+/// Velocity Verlet: current acceleration and scratch.
+#[derive(Debug, Clone)]
+pub struct VelocityVerlet {
+    a: Field3,
+    a_next: Field3,
+    v_pred: Field3,
+    started: bool,
+}
+
+impl VelocityVerlet {
+    pub fn new(nx: usize, ny: usize) -> Self {
+        Self {
+            a: Field3::zeros(nx, ny),
+            a_next: Field3::zeros(nx, ny),
+            v_pred: Field3::zeros(nx, ny),
+            started: false,
+        }
+    }
+}
+
+impl Integrator for VelocityVerlet {
+    fn method(&self) -> Method {
+        Method::VelocityVerlet
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+    }
+
+    fn step(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64) {
+        if !self.started {
+            forces.accelerations(&s.x, &s.v, &mut self.a);
+            self.started = true;
+        }
+        {
+            let (v, a) = (s.v.flat(), self.a.flat());
+            zip2_mut(forces.split.elems, &mut s.x, &mut self.v_pred, |o, x, vp| {
+                for m in 0..x.len() {
+                    let (vi, ai) = (v[o + m], a[o + m]);
+                    x[m] += vi * dt + 0.5 * ai * dt * dt;
+                    vp[m] = vi + ai * dt;
+                }
+            });
+        }
+        forces.prepare(&s.x);
+        let (x, vp, a) = (&s.x, &self.v_pred, &self.a);
+        let (nx, len) = (x.nx(), x.row_len());
+        let f = &*forces;
+        s.v.flat_mut()
+            .par_chunks_mut(len)
+            .zip(self.a_next.flat_mut().par_chunks_mut(len))
+            .with_min_len(f.split.rows)
+            .enumerate()
+            .for_each(|(j, (v_block, an_block))| {
+                f.accel_row(j, x, vp, split_row_mut(an_block, nx));
+                let a_block = &a.flat()[j * len..(j + 1) * len];
+                for m in 0..len {
+                    v_block[m] += 0.5 * (a_block[m] + an_block[m]) * dt;
+                }
+            });
+        std::mem::swap(&mut self.a, &mut self.a_next);
+    }
+}

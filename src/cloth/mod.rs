@@ -1,0 +1,19 @@
+//! The physics: synchronous, deterministic, no I/O.
+//!
+//! `spec` (what a user writes) -> `params` (checked) -> `mesh` (structure)
+//! -> `sim` (state + `forces` + `integrators`) -> `observe` (what is measured).
+
+pub mod forces;
+pub mod integrators;
+pub mod mesh;
+pub mod observe;
+pub mod par;
+pub mod params;
+pub mod sim;
+pub mod spec;
+pub mod state;
+
+pub use observe::{Observables, Observer, RestDetector};
+pub use params::{Params, SpecError};
+pub use sim::{SimError, Simulation};
+pub use spec::ClothSpec;

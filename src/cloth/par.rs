@@ -1,0 +1,40 @@
+//! How work is split among threads.
+//!
+//! Every parallel pass is either per grid row (each row's result depends
+//! only on the inputs, never on other rows' outputs) or component-wise over
+//! the flat field data, so the answer does not depend on the split; sums
+//! are formed per row and then added in row order. `Split` only says how
+//! coarse the tasks are: a single task (run inline, no thread wake-up) for
+//! small grids, several per thread for large ones.
+
+/// Grids with fewer particles than this step on one task: below it, waking
+/// a second thread costs more than it saves.
+pub const PARALLEL_MIN_PARTICLES: usize = 4096;
+
+/// Task granularity of the parallel passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Split {
+    /// Minimum rows per task for per-row passes.
+    pub rows: usize,
+    /// Elements per chunk for component-wise passes.
+    pub elems: usize,
+}
+
+impl Split {
+    /// Split an `nx x ny` grid for `threads` threads.
+    pub fn new(nx: usize, ny: usize, threads: usize) -> Self {
+        let particles = nx * ny;
+        if threads <= 1 || particles < PARALLEL_MIN_PARTICLES {
+            return Split {
+                rows: ny.max(1),
+                elems: (3 * particles).max(1),
+            };
+        }
+        let tasks = 4 * threads;
+        let rows = ny.div_ceil(tasks).max(1);
+        Split {
+            rows,
+            elems: rows * 3 * nx,
+        }
+    }
+}

@@ -1,0 +1,568 @@
+//! Validation: a [`ClothSpec`] becomes typed [`Params`] or a [`SpecError`]
+//! naming each offending field path, the value and the rule.
+//!
+//! Limits are explicit constants so that the CLI, the server and the README
+//! all say the same thing.
+
+use std::fmt;
+
+use nalgebra::Vector3;
+
+use super::spec::{ClothSpec, GustSpec, Method, Orientation, PinPreset, SPEC_VERSION};
+
+/// Largest number of particles along one side of the grid.
+pub const MAX_SIDE: u32 = 2048;
+/// Largest number of particles in one cloth.
+pub const MAX_PARTICLES: u64 = 1 << 20;
+/// Largest number of time steps in one run.
+pub const MAX_STEPS: u64 = 10_000_000_000;
+/// Largest number of recorded frames in one run.
+pub const MAX_FRAMES: u64 = 100_000;
+/// Largest accepted magnitude of dimensional inputs (mass, stiffness, ...).
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
+/// One thing wrong with a spec.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FieldError {
+    /// Dotted path of the field, e.g. `grid.nx` or `pins.points[2]`.
+    pub field: String,
+    /// What is wrong, with the rule and the value found.
+    pub message: String,
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+/// Everything wrong with a spec (at least one entry).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct SpecError {
+    /// The problems, in the order of the spec's fields.
+    pub errors: Vec<FieldError>,
+}
+
+impl SpecError {
+    fn one(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            errors: vec![FieldError {
+                field: field.into(),
+                message: message.into(),
+            }],
+        }
+    }
+
+    /// The first problem (the one to show when there is room for one).
+    pub fn first(&self) -> &FieldError {
+        &self.errors[0]
+    }
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (n, e) in self.errors.iter().enumerate() {
+            if n > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Spring topology by neighbour count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Topology {
+    /// Structural only.
+    Four,
+    /// Structural and shear (the report's default).
+    Eight,
+    /// Structural, shear and bend.
+    Twelve,
+}
+
+impl Topology {
+    /// Neighbours per interior particle.
+    pub fn neighbours(self) -> u32 {
+        match self {
+            Topology::Four => 4,
+            Topology::Eight => 8,
+            Topology::Twelve => 12,
+        }
+    }
+}
+
+/// Stiffness per spring family, N/m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FamilyStiffness {
+    pub structural: f64,
+    pub shear: f64,
+    pub bend: f64,
+}
+
+/// Checked gust parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gusts {
+    pub every_steps: u64,
+    pub step: Vector3<f64>,
+    pub max: Vector3<f64>,
+}
+
+/// Checked rest criterion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rest {
+    /// Kinetic energy per particle below which the cloth may be at rest, J.
+    pub kinetic_per_particle: f64,
+    /// Largest relative change of gravitational energy over the window.
+    pub gravity_change: f64,
+    /// Window length in recorded frames (at least 1).
+    pub window_frames: usize,
+}
+
+/// Typed, checked simulation parameters. Built only by [`Params::from_spec`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    pub nx: usize,
+    pub ny: usize,
+    pub spacing: f64,
+    pub orientation: Orientation,
+    pub mass: f64,
+    pub topology: Topology,
+    pub stiffness: FamilyStiffness,
+    pub damper: f64,
+    pub gravity: Vector3<f64>,
+    pub damping: f64,
+    pub viscosity: f64,
+    pub wind_velocity: Vector3<f64>,
+    pub gusts: Option<Gusts>,
+    /// Flat indices `j * nx + i` of pinned particles, sorted, unique.
+    pub pins: Vec<usize>,
+    pub method: Method,
+    pub dt: f64,
+    /// Total steps of the run.
+    pub steps: u64,
+    /// Steps between recorded frames.
+    pub record_every: u64,
+    pub stop_at_rest: bool,
+    pub rest: Rest,
+    pub divergence_stretch: f64,
+    pub seed: u64,
+}
+
+impl Params {
+    /// Particle count.
+    pub fn particles(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// Parse JSON text into a spec and validate it.
+    pub fn from_json(text: &str) -> Result<(ClothSpec, Params), SpecError> {
+        let spec = parse_spec(text)?;
+        let params = Params::from_spec(&spec)?;
+        Ok((spec, params))
+    }
+
+    /// Validate a spec.
+    pub fn from_spec(spec: &ClothSpec) -> Result<Params, SpecError> {
+        let mut c = Checker::default();
+        if spec.version != SPEC_VERSION {
+            c.fail(
+                "version",
+                format!("must be {SPEC_VERSION}, got {}", spec.version),
+            );
+        }
+        let g = &spec.grid;
+        c.int_range("grid.nx", u64::from(g.nx), 1, u64::from(MAX_SIDE));
+        c.int_range("grid.ny", u64::from(g.ny), 1, u64::from(MAX_SIDE));
+        let particles = u64::from(g.nx) * u64::from(g.ny);
+        if c.ok_at("grid.nx") && c.ok_at("grid.ny") {
+            if particles < 2 {
+                c.fail("grid", "needs at least 2 particles, got 1");
+            } else if particles > MAX_PARTICLES {
+                c.fail(
+                    "grid",
+                    format!(
+                        "nx * ny must be at most {MAX_PARTICLES}, got {} x {} = {particles}",
+                        g.nx, g.ny
+                    ),
+                );
+            }
+        }
+        c.positive("grid.spacing", g.spacing);
+        c.positive("particle_mass", spec.particle_mass);
+        let s = &spec.springs;
+        let topology = match s.topology {
+            4 => Some(Topology::Four),
+            8 => Some(Topology::Eight),
+            12 => Some(Topology::Twelve),
+            other => {
+                c.fail(
+                    "springs.topology",
+                    format!("must be 4, 8 or 12, got {other}"),
+                );
+                None
+            }
+        };
+        c.positive("springs.stiffness", s.stiffness);
+        for (name, value) in [
+            ("springs.structural", s.structural),
+            ("springs.shear", s.shear),
+            ("springs.bend", s.bend),
+        ] {
+            if let Some(v) = value {
+                c.positive(name, v);
+            }
+        }
+        c.non_negative("springs.damper", s.damper);
+        c.vector("gravity", spec.gravity);
+        c.non_negative("damping", spec.damping);
+        let w = &spec.wind;
+        c.non_negative("wind.viscosity", w.viscosity);
+        c.vector("wind.velocity", w.velocity);
+        let gusts = w.gusts.as_ref().map(|gs| c.gusts(gs, w.velocity));
+        c.positive("integrator.dt", spec.integrator.dt);
+        let r = &spec.run;
+        c.positive("run.duration", r.duration);
+        c.positive("run.record_interval", r.record_interval);
+        c.positive("run.rest.kinetic_per_particle", r.rest.kinetic_per_particle);
+        c.positive("run.rest.gravity_change", r.rest.gravity_change);
+        c.positive("run.rest.window", r.rest.window);
+        if !(r.divergence_stretch.is_finite() && r.divergence_stretch > 1.0) {
+            c.fail(
+                "run.divergence_stretch",
+                format!(
+                    "must be a finite number above 1, got {}",
+                    r.divergence_stretch
+                ),
+            );
+        }
+
+        let nx = g.nx as usize;
+        let ny = g.ny as usize;
+        let pins = if c.ok_at("grid") && c.ok_at("grid.nx") && c.ok_at("grid.ny") {
+            c.pins(spec, nx, ny)
+        } else {
+            Vec::new()
+        };
+
+        // Time: steps and frames, then explicit stability.
+        let dt = spec.integrator.dt;
+        let mut steps = 0;
+        let mut record_every = 1;
+        if c.ok_at("integrator.dt") && c.ok_at("run.duration") {
+            let exact = r.duration / dt;
+            if exact > MAX_STEPS as f64 {
+                c.fail(
+                    "run.duration",
+                    format!(
+                        "needs {exact:.3e} steps at dt = {dt:e} s, more than the limit of {MAX_STEPS:e}"
+                    ),
+                );
+            } else {
+                steps = (exact.round() as u64).max(1);
+            }
+        }
+        if c.ok_at("integrator.dt") && c.ok_at("run.record_interval") {
+            if r.record_interval < dt {
+                c.fail(
+                    "run.record_interval",
+                    format!(
+                        "must be at least integrator.dt = {dt:e} s, got {:e}",
+                        r.record_interval
+                    ),
+                );
+            } else {
+                record_every = ((r.record_interval / dt).round() as u64).max(1);
+                let frames = steps / record_every + 1;
+                if frames > MAX_FRAMES {
+                    c.fail(
+                        "run.record_interval",
+                        format!(
+                            "records {frames} frames over run.duration = {} s, more than the limit of {MAX_FRAMES}",
+                            r.duration
+                        ),
+                    );
+                }
+            }
+        }
+        let mut window_frames = 1;
+        if c.ok_at("run.rest.window") && c.ok_at("run.record_interval") {
+            window_frames = ((r.rest.window / r.record_interval).round() as usize).max(1);
+        }
+        if c.errors.is_empty() {
+            let stiffness = FamilyStiffness {
+                structural: s.structural.unwrap_or(s.stiffness),
+                shear: s.shear.unwrap_or(s.stiffness),
+                bend: s.bend.unwrap_or(s.stiffness),
+            };
+            let topology = topology.unwrap_or(Topology::Eight);
+            let bound = stable_dt(
+                spec.integrator.method,
+                nx,
+                ny,
+                topology,
+                stiffness,
+                s.damper,
+                spec.damping + w.viscosity,
+                spec.particle_mass,
+            );
+            if dt > bound.dt_max {
+                c.fail(
+                    "integrator.dt",
+                    format!(
+                        "must be at most {:.4e} s for {} (explicit stability bound {}), got {dt:e}",
+                        bound.dt_max,
+                        spec.integrator.method.name(),
+                        bound.explain
+                    ),
+                );
+            }
+        }
+        if !c.errors.is_empty() {
+            return Err(SpecError { errors: c.errors });
+        }
+        Ok(Params {
+            nx,
+            ny,
+            spacing: g.spacing,
+            orientation: g.orientation,
+            mass: spec.particle_mass,
+            topology: topology.unwrap_or(Topology::Eight),
+            stiffness: FamilyStiffness {
+                structural: s.structural.unwrap_or(s.stiffness),
+                shear: s.shear.unwrap_or(s.stiffness),
+                bend: s.bend.unwrap_or(s.stiffness),
+            },
+            damper: s.damper,
+            gravity: Vector3::from(spec.gravity),
+            damping: spec.damping,
+            viscosity: w.viscosity,
+            wind_velocity: Vector3::from(w.velocity),
+            gusts: gusts.flatten(),
+            pins,
+            method: spec.integrator.method,
+            dt,
+            steps,
+            record_every,
+            stop_at_rest: r.stop_at_rest,
+            rest: Rest {
+                kinetic_per_particle: r.rest.kinetic_per_particle,
+                gravity_change: r.rest.gravity_change,
+                window_frames,
+            },
+            divergence_stretch: r.divergence_stretch,
+            seed: spec.seed,
+        })
+    }
+}
+
+/// Parse JSON text into a [`ClothSpec`]; errors name the field path.
+pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let spec: ClothSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let field = if path == "." || path.is_empty() {
+            "spec".to_string()
+        } else {
+            path
+        };
+        SpecError::one(field, e.inner().to_string())
+    })?;
+    de.end()
+        .map_err(|e| SpecError::one("spec", format!("trailing characters after the spec: {e}")))?;
+    Ok(spec)
+}
+
+/// An explicit integrator's stable step for this cloth, with its derivation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StableDt {
+    /// Largest stable step, s.
+    pub dt_max: f64,
+    /// One line saying where the bound comes from.
+    pub explain: String,
+}
+
+/// Stability bound of an explicit integrator (model.md section 4).
+///
+/// `k_max` is the largest stiffness sum at a particle; by Gershgorin the
+/// stiffness matrix's largest eigenvalue over `m` is at most
+/// `omega_max^2 = 2 k_max / m`. Verlet-type schemes (Beeman, symplectic
+/// Euler, velocity Verlet) are stable for `omega dt < 2`, RK4 for
+/// `omega dt < 2 sqrt 2`. Linear drag and spring dampers bound the step by
+/// `dt < 2 m / (c + k_f + 2 kd_max)` in the same way.
+#[allow(clippy::too_many_arguments)]
+pub fn stable_dt(
+    method: Method,
+    nx: usize,
+    ny: usize,
+    topology: Topology,
+    stiffness: FamilyStiffness,
+    damper: f64,
+    drag: f64,
+    mass: f64,
+) -> StableDt {
+    // The centre particle has the most neighbours on any grid.
+    let (ci, cj) = ((nx / 2) as i64, (ny / 2) as i64);
+    let mut k_max = 0.0;
+    let mut links = 0u32;
+    for (family, (di, dj)) in crate::cloth::mesh::NEIGHBOUR_OFFSETS {
+        if !family.in_topology(topology) {
+            continue;
+        }
+        let (i, j) = (ci + di, cj + dj);
+        if i >= 0 && j >= 0 && (i as usize) < nx && (j as usize) < ny {
+            k_max += family.stiffness(stiffness);
+            links += 1;
+        }
+    }
+    let reach = match method {
+        Method::Rk4 => 2.0 * std::f64::consts::SQRT_2,
+        _ => 2.0,
+    };
+    let omega_max = (2.0 * k_max / mass).sqrt();
+    let dt_spring = if omega_max > 0.0 {
+        reach / omega_max
+    } else {
+        f64::INFINITY
+    };
+    let damp_sum = drag + 2.0 * damper * f64::from(links);
+    let dt_damp = if damp_sum > 0.0 {
+        2.0 * mass / damp_sum
+    } else {
+        f64::INFINITY
+    };
+    if dt_damp < dt_spring {
+        StableDt {
+            dt_max: dt_damp,
+            explain: format!("2 m / (c + k_f + 2 sum kd) with m = {mass} kg, damping sum {damp_sum} kg/s"),
+        }
+    } else {
+        StableDt {
+            dt_max: dt_spring,
+            explain: format!(
+                "{reach:.4} / omega_max, omega_max = sqrt(2 k_max / m) = {omega_max:.4e} rad/s with k_max = {k_max} N/m, m = {mass} kg"
+            ),
+        }
+    }
+}
+
+#[derive(Default)]
+struct Checker {
+    errors: Vec<FieldError>,
+}
+
+impl Checker {
+    fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
+        self.errors.push(FieldError {
+            field: field.into(),
+            message: message.into(),
+        });
+    }
+
+    /// No error recorded at this field or below it.
+    fn ok_at(&self, field: &str) -> bool {
+        !self.errors.iter().any(|e| {
+            e.field == field
+                || e.field
+                    .strip_prefix(field)
+                    .is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+        })
+    }
+
+    fn int_range(&mut self, field: &str, value: u64, lo: u64, hi: u64) {
+        if value < lo || value > hi {
+            self.fail(field, format!("must be between {lo} and {hi}, got {value}"));
+        }
+    }
+
+    fn positive(&mut self, field: &str, value: f64) {
+        if !value.is_finite() {
+            self.fail(field, format!("must be a finite number, got {value}"));
+        } else if value <= 0.0 {
+            self.fail(field, format!("must be greater than 0, got {value}"));
+        } else if value > MAX_MAGNITUDE {
+            self.fail(field, format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"));
+        }
+    }
+
+    fn non_negative(&mut self, field: &str, value: f64) {
+        if !value.is_finite() {
+            self.fail(field, format!("must be a finite number, got {value}"));
+        } else if value < 0.0 {
+            self.fail(field, format!("must be 0 or more, got {value}"));
+        } else if value > MAX_MAGNITUDE {
+            self.fail(field, format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"));
+        }
+    }
+
+    fn vector(&mut self, field: &str, value: [f64; 3]) {
+        for (axis, v) in value.iter().enumerate() {
+            if !v.is_finite() {
+                self.fail(format!("{field}[{axis}]"), format!("must be a finite number, got {v}"));
+            } else if v.abs() > MAX_MAGNITUDE {
+                self.fail(
+                    format!("{field}[{axis}]"),
+                    format!("must be within +-{MAX_MAGNITUDE:e}, got {v:e}"),
+                );
+            }
+        }
+    }
+
+    fn gusts(&mut self, gs: &GustSpec, velocity: [f64; 3]) -> Option<Gusts> {
+        let before = self.errors.len();
+        if gs.every_steps == 0 {
+            self.fail("wind.gusts.every_steps", "must be at least 1, got 0");
+        }
+        for axis in 0..3 {
+            self.non_negative(&format!("wind.gusts.step[{axis}]"), gs.step[axis]);
+            self.non_negative(&format!("wind.gusts.max[{axis}]"), gs.max[axis]);
+            let (u, m) = (velocity[axis], gs.max[axis]);
+            if u.is_finite() && m.is_finite() && u.abs() > m {
+                self.fail(
+                    format!("wind.velocity[{axis}]"),
+                    format!("must lie within +-wind.gusts.max[{axis}] = {m}, got {u}"),
+                );
+            }
+        }
+        (self.errors.len() == before).then(|| Gusts {
+            every_steps: gs.every_steps,
+            step: Vector3::from(gs.step),
+            max: Vector3::from(gs.max),
+        })
+    }
+
+    fn pins(&mut self, spec: &ClothSpec, nx: usize, ny: usize) -> Vec<usize> {
+        let flat = |i: usize, j: usize| j * nx + i;
+        let mut pins: Vec<usize> = match spec.pins.preset {
+            PinPreset::None => Vec::new(),
+            PinPreset::TopEdge => (0..nx).map(|i| flat(i, 0)).collect(),
+            PinPreset::TopCorners => vec![flat(0, 0), flat(nx - 1, 0)],
+            PinPreset::LeftEdge => (0..ny).map(|j| flat(0, j)).collect(),
+            PinPreset::LeftCorners => vec![flat(0, 0), flat(0, ny - 1)],
+            PinPreset::Corners => vec![
+                flat(0, 0),
+                flat(nx - 1, 0),
+                flat(0, ny - 1),
+                flat(nx - 1, ny - 1),
+            ],
+            PinPreset::Center => vec![flat(nx / 2, ny / 2)],
+        };
+        for (k, &[i, j]) in spec.pins.points.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            if i >= nx || j >= ny {
+                self.fail(
+                    format!("pins.points[{k}]"),
+                    format!(
+                        "({i}, {j}) is outside the {nx} x {ny} grid (0 <= i < {nx}, 0 <= j < {ny})"
+                    ),
+                );
+            } else {
+                pins.push(flat(i, j));
+            }
+        }
+        pins.sort_unstable();
+        pins.dedup();
+        pins
+    }
+}

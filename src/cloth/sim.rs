@@ -1,0 +1,285 @@
+//! The simulation: a cloth, its forces, an integrator and the energy books.
+//!
+//! [`Simulation::step`] reads as its stages: move the gusts, integrate one
+//! step, account the power of the dissipative and driving forces (which also
+//! checks that every velocity is finite). [`Simulation::advance`] runs many
+//! steps on the simulation's own thread pool; all passes split by rows, so
+//! one or many threads give bit-identical results.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::forces::{ForceModel, gusts::GustWalk, wind};
+use super::integrators::{Integrator, new_integrator};
+use super::mesh::Mesh;
+use super::observe::{Observables, Observer};
+use super::par::Split;
+use super::params::Params;
+use super::state::{Field3, State, split_row};
+
+/// A run that went wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A value became non-finite or a spring stretched without bound.
+    #[error("diverged at step {step} (t = {time} s), particle ({i}, {j}): {reason}")]
+    Diverged {
+        step: u64,
+        time: f64,
+        particle: usize,
+        i: usize,
+        j: usize,
+        reason: String,
+    },
+}
+
+/// Energy taken or given by non-conservative forces so far, J.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Ledger {
+    pub dissipated_drag: f64,
+    pub dissipated_damper: f64,
+    pub wind_work: f64,
+    /// Powers at the last step: drag, damper, wind (W), for the trapezoid rule.
+    power: [f64; 3],
+}
+
+/// One cloth being simulated.
+#[derive(Debug)]
+pub struct Simulation {
+    params: Params,
+    mesh: Mesh,
+    state: State,
+    forces: ForceModel,
+    integrator: Box<dyn Integrator>,
+    gusts: Option<GustWalk>,
+    step: u64,
+    ledger: Ledger,
+    row_sums: Vec<[f64; 2]>,
+    pool: Arc<rayon::ThreadPool>,
+    threads: usize,
+    power_dirty: bool,
+}
+
+impl Simulation {
+    /// A simulation at rest in its initial state, stepping on up to
+    /// `threads` threads (small grids use one: see `par`).
+    pub fn new(params: Params, threads: usize) -> Self {
+        let threads = threads.max(1);
+        let mesh = Mesh::new(&params);
+        let split = Split::new(mesh.nx, mesh.ny, threads);
+        let used = if split.rows >= mesh.ny { 1 } else { threads };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(used)
+            .thread_name(|n| format!("telar-step-{n}"))
+            .build()
+            .map(Arc::new)
+            .unwrap_or_else(|_| {
+                Arc::new(
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(1)
+                        .build()
+                        .expect("a one-thread pool can always be built"),
+                )
+            });
+        let state = State {
+            x: mesh.x0.clone(),
+            v: Field3::zeros(mesh.nx, mesh.ny),
+        };
+        let forces = ForceModel::new(&params, &mesh, split);
+        let integrator = new_integrator(params.method, mesh.nx, mesh.ny);
+        let gusts = params.gusts.map(|g| GustWalk::new(g, params.seed));
+        let row_sums = vec![[0.0; 2]; mesh.ny];
+        Simulation {
+            params,
+            mesh,
+            state,
+            forces,
+            integrator,
+            gusts,
+            step: 0,
+            ledger: Ledger::default(),
+            row_sums,
+            pool,
+            threads: used,
+            power_dirty: true,
+        }
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+    pub fn forces(&self) -> &ForceModel {
+        &self.forces
+    }
+    pub fn ledger(&self) -> &Ledger {
+        &self.ledger
+    }
+    /// Steps taken.
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.params.dt
+    }
+    /// Threads that step this simulation.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Change the state from outside (tests, initial perturbations). The
+    /// integrator forgets its history and the energy books restart their
+    /// power from the new velocities.
+    pub fn state_mut(&mut self) -> &mut State {
+        self.integrator.reset();
+        self.ledger.power = [0.0; 3];
+        self.power_dirty = true;
+        &mut self.state
+    }
+
+    /// Run `steps` steps, stopping early at a divergence.
+    pub fn advance(&mut self, steps: u64) -> Result<(), SimError> {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| {
+            for _ in 0..steps {
+                self.step()?;
+            }
+            Ok(())
+        })
+    }
+
+    /// One time step.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if self.power_dirty {
+            self.ledger.power = self.power()?;
+            self.power_dirty = false;
+        }
+        if let Some(g) = &mut self.gusts {
+            g.before_step(self.step, &mut self.forces.wind);
+        }
+        self.integrator
+            .step(&mut self.state, &mut self.forces, self.params.dt);
+        self.step += 1;
+        let power = self.power()?;
+        let dt = self.params.dt;
+        let l = &mut self.ledger;
+        l.dissipated_drag += 0.5 * (l.power[0] + power[0]) * dt;
+        l.dissipated_damper += 0.5 * (l.power[1] + power[1]) * dt;
+        l.wind_work += 0.5 * (l.power[2] + power[2]) * dt;
+        l.power = power;
+        Ok(())
+    }
+
+    /// Powers of drag, dampers and wind at the current state, W; fails if a
+    /// velocity is not finite.
+    fn power(&mut self) -> Result<[f64; 3], SimError> {
+        let (v, nx) = (&self.state.v, self.mesh.nx);
+        let len = v.row_len();
+        let wind_on = self.forces.has_wind();
+        if wind_on {
+            self.forces.prepare(&self.state.x);
+        }
+        let f = &self.forces;
+        self.row_sums
+            .par_iter_mut()
+            .with_min_len(f.split.rows)
+            .enumerate()
+            .for_each(|(j, sums)| {
+                let [vx, vy, vz] = split_row(&v.flat()[j * len..(j + 1) * len], nx);
+                let mut v2 = 0.0;
+                for m in 0..nx {
+                    v2 += vx[m] * vx[m] + vy[m] * vy[m] + vz[m] * vz[m];
+                }
+                let mut wind_power = 0.0;
+                if wind_on {
+                    for m in 0..nx {
+                        let p = j * nx + m;
+                        if f.inv_mass[p] > 0.0 {
+                            let vp = v.get(p);
+                            wind_power +=
+                                wind::force_at(f.viscosity, f.wind, f.normals.get(p), vp).dot(&vp);
+                        }
+                    }
+                }
+                *sums = [v2, wind_power];
+            });
+        let (mut v2, mut wind_power) = (0.0, 0.0);
+        for s in &self.row_sums {
+            v2 += s[0];
+            wind_power += s[1];
+        }
+        if !v2.is_finite() || !wind_power.is_finite() {
+            return Err(self.diverged("a velocity is not finite"));
+        }
+        let mut damper_power = 0.0;
+        if self.forces.damper > 0.0 {
+            let (x, sp) = (&self.state.x, &self.mesh.springs);
+            for s in 0..sp.len() {
+                let (a, b) = (sp.a[s] as usize, sp.b[s] as usize);
+                let d = x.get(b) - x.get(a);
+                let rate = (v.get(b) - v.get(a)).dot(&d) / d.norm();
+                damper_power += self.forces.damper * rate * rate;
+            }
+        }
+        Ok([self.forces.damping * v2, damper_power, wind_power])
+    }
+
+    /// The error for a divergence found now, naming the first bad particle.
+    pub fn diverged(&self, reason: &str) -> SimError {
+        let (x, v) = (&self.state.x, &self.state.v);
+        let particle = (0..self.mesh.particles())
+            .find(|&p| {
+                !(x.get(p).iter().all(|c| c.is_finite()) && v.get(p).iter().all(|c| c.is_finite()))
+            })
+            .unwrap_or(0);
+        let (i, j) = self.mesh.grid_index(particle);
+        SimError::Diverged {
+            step: self.step,
+            time: self.time(),
+            particle,
+            i,
+            j,
+            reason: reason.to_string(),
+        }
+    }
+
+    /// Check a recorded frame for a runaway stretch.
+    pub fn check_stretch(&self, o: &Observables) -> Result<(), SimError> {
+        let limit = self.params.divergence_stretch;
+        if o.max_strain + 1.0 > limit || !o.max_strain.is_finite() {
+            let (x, sp) = (&self.state.x, &self.mesh.springs);
+            let worst = (0..sp.len())
+                .max_by(|&s, &t| {
+                    let ls = (x.get(sp.b[s] as usize) - x.get(sp.a[s] as usize)).norm() / sp.rest[s];
+                    let lt = (x.get(sp.b[t] as usize) - x.get(sp.a[t] as usize)).norm() / sp.rest[t];
+                    ls.total_cmp(&lt)
+                })
+                .map(|s| sp.a[s] as usize)
+                .unwrap_or(0);
+            let (i, j) = self.mesh.grid_index(worst);
+            return Err(SimError::Diverged {
+                step: self.step,
+                time: self.time(),
+                particle: worst,
+                i,
+                j,
+                reason: format!(
+                    "a spring stretched to {:.4e} times its rest length (limit run.divergence_stretch = {limit})",
+                    o.max_strain + 1.0
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Observables of the current state (a convenience over [`Observer`]).
+    pub fn observe(&self) -> Observables {
+        Observer::new(&self.mesh).observe(self)
+    }
+}

@@ -1,0 +1,343 @@
+//! The cloth spec: the versioned JSON document a user writes.
+//!
+//! [`ClothSpec`] mirrors the JSON one to one (serde, unknown fields refused);
+//! [`crate::cloth::params`] turns it into typed, checked [`Params`] or into a
+//! [`SpecError`] that names the field path, the value and the rule.
+//! Every tunable has its unit and default here.
+//!
+//! [`Params`]: crate::cloth::params::Params
+//! [`SpecError`]: crate::cloth::params::SpecError
+
+use serde::{Deserialize, Serialize};
+
+/// The spec format version this build reads.
+pub const SPEC_VERSION: u32 = 1;
+
+/// A whole cloth set-up: geometry, material, forces, integrator, run length.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClothSpec {
+    /// Spec format version; must be [`SPEC_VERSION`].
+    pub version: u32,
+    /// The particle grid.
+    pub grid: GridSpec,
+    /// Mass of every particle, kg. Default 1.
+    #[serde(default = "default_mass")]
+    pub particle_mass: f64,
+    /// Springs joining the particles.
+    pub springs: SpringSpec,
+    /// Gravitational acceleration, m/s². Default (0, -9.8, 0).
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Linear damping coefficient `c` of the drag force `-c v`, kg/s. Default 0.
+    #[serde(default)]
+    pub damping: f64,
+    /// The fluid (wind) acting on the cloth. Default: none.
+    #[serde(default)]
+    pub wind: WindSpec,
+    /// Which particles are held fixed. Default: none.
+    #[serde(default)]
+    pub pins: PinSpec,
+    /// Time integration. Default: Beeman at dt = 1e-5 s.
+    #[serde(default)]
+    pub integrator: IntegratorSpec,
+    /// How long to run and what to record.
+    #[serde(default)]
+    pub run: RunSpec,
+    /// Seed of the random generator (gusts). Default 0.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// The rectangular particle grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridSpec {
+    /// Particles along i (columns).
+    pub nx: u32,
+    /// Particles along j (rows).
+    pub ny: u32,
+    /// Rest distance between neighbouring particles, m. Default 0.1.
+    #[serde(default = "default_spacing")]
+    pub spacing: f64,
+    /// How the flat cloth starts. Default horizontal.
+    #[serde(default)]
+    pub orientation: Orientation,
+}
+
+/// How the grid is laid out in space at t = 0.
+///
+/// Particle `(i, j)` starts at `(i s, 0, j s)` when horizontal (the x-z plane,
+/// normal along y) and at `(i s, -j s, 0)` when vertical (the x-y plane,
+/// row `j = 0` on top, hanging down).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Orientation {
+    #[default]
+    Horizontal,
+    Vertical,
+}
+
+/// Spring topology and material.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpringSpec {
+    /// Neighbours per particle: 4 (structural), 8 (+ shear), 12 (+ bend). Default 8.
+    #[serde(default = "default_topology")]
+    pub topology: u32,
+    /// Stiffness K shared by every family unless overridden, N/m.
+    pub stiffness: f64,
+    /// Override of K for structural springs, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub structural: Option<f64>,
+    /// Override of K for shear springs, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear: Option<f64>,
+    /// Override of K for bend springs, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bend: Option<f64>,
+    /// Spring damper coefficient kd, along each spring, kg/s. Default 0.
+    #[serde(default)]
+    pub damper: f64,
+}
+
+/// The viscous fluid of the report: `F = k_f [n · (u - v)] n`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindSpec {
+    /// Viscosity k_f, kg/s. Default 0 (no wind force).
+    #[serde(default)]
+    pub viscosity: f64,
+    /// Fluid velocity at t = 0, m/s. Default (0, 0, 0).
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    /// Gusts: a seeded random walk of the fluid velocity. Default: steady.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gusts: Option<GustSpec>,
+}
+
+/// Random-walk gusts (model.md section 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GustSpec {
+    /// The walk moves every this many steps.
+    pub every_steps: u64,
+    /// Size of one move per component, m/s.
+    pub step: [f64; 3],
+    /// Symmetric bound per component: `|u_c| <= max_c`, m/s.
+    pub max: [f64; 3],
+}
+
+/// Pinned particles: a preset, explicit `(i, j)` points, or both (their union).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PinSpec {
+    /// A named set of particles. Default none.
+    #[serde(default)]
+    pub preset: PinPreset,
+    /// Explicit `[i, j]` grid points.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub points: Vec<[u32; 2]>,
+}
+
+/// Named pin sets. "Top" is row `j = 0`: the upper edge of a vertical cloth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PinPreset {
+    #[default]
+    None,
+    /// The whole row `j = 0`.
+    TopEdge,
+    /// `(0, 0)` and `(nx - 1, 0)`.
+    TopCorners,
+    /// The whole column `i = 0` (a flag on its pole).
+    LeftEdge,
+    /// `(0, 0)` and `(0, ny - 1)`.
+    LeftCorners,
+    /// All four corners.
+    Corners,
+    /// The particle nearest the centre.
+    Center,
+}
+
+/// Time integration method and step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    /// Default beeman.
+    #[serde(default)]
+    pub method: Method,
+    /// Time step, s. Default 1e-5.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+}
+
+impl Default for IntegratorSpec {
+    fn default() -> Self {
+        Self {
+            method: Method::default(),
+            dt: default_dt(),
+        }
+    }
+}
+
+/// The integrators telar offers (see `cloth::integrators`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    #[default]
+    Beeman,
+    SymplecticEuler,
+    VelocityVerlet,
+    Rk4,
+}
+
+impl Method {
+    /// Every method, in a fixed order.
+    pub const ALL: [Method; 4] = [
+        Method::Beeman,
+        Method::SymplecticEuler,
+        Method::VelocityVerlet,
+        Method::Rk4,
+    ];
+
+    /// The name used in specs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Beeman => "beeman",
+            Method::SymplecticEuler => "symplectic_euler",
+            Method::VelocityVerlet => "velocity_verlet",
+            Method::Rk4 => "rk4",
+        }
+    }
+}
+
+/// Run length, recording and stopping rules.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Simulated time to run, s. Default 1.
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Simulated time between recorded frames, s. Default 0.01.
+    #[serde(default = "default_record_interval")]
+    pub record_interval: f64,
+    /// End the run once the cloth is at rest. Default false.
+    #[serde(default)]
+    pub stop_at_rest: bool,
+    /// What "at rest" means.
+    #[serde(default)]
+    pub rest: RestSpec,
+    /// A spring longer than this many times its rest length means the run
+    /// has diverged. Default 1000.
+    #[serde(default = "default_divergence_stretch")]
+    pub divergence_stretch: f64,
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        Self {
+            duration: default_duration(),
+            record_interval: default_record_interval(),
+            stop_at_rest: false,
+            rest: RestSpec::default(),
+            divergence_stretch: default_divergence_stretch(),
+        }
+    }
+}
+
+/// Rest: over a window of recorded steps the kinetic energy per particle
+/// stays below `kinetic_per_particle` and the gravitational energy changes by
+/// less than `gravity_change` (relative to its magnitude).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RestSpec {
+    /// J per particle. Default 1e-5.
+    #[serde(default = "default_rest_kinetic")]
+    pub kinetic_per_particle: f64,
+    /// Relative change of gravitational energy over the window. Default 1e-4.
+    #[serde(default = "default_rest_gravity")]
+    pub gravity_change: f64,
+    /// Window length, s. Default 0.2.
+    #[serde(default = "default_rest_window")]
+    pub window: f64,
+}
+
+impl Default for RestSpec {
+    fn default() -> Self {
+        Self {
+            kinetic_per_particle: default_rest_kinetic(),
+            gravity_change: default_rest_gravity(),
+            window: default_rest_window(),
+        }
+    }
+}
+
+fn default_mass() -> f64 {
+    1.0
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, -9.8, 0.0]
+}
+fn default_spacing() -> f64 {
+    0.1
+}
+fn default_topology() -> u32 {
+    8
+}
+fn default_dt() -> f64 {
+    1e-5
+}
+fn default_duration() -> f64 {
+    1.0
+}
+fn default_record_interval() -> f64 {
+    0.01
+}
+fn default_divergence_stretch() -> f64 {
+    1000.0
+}
+fn default_rest_kinetic() -> f64 {
+    1e-5
+}
+fn default_rest_gravity() -> f64 {
+    1e-4
+}
+fn default_rest_window() -> f64 {
+    0.2
+}
+
+impl ClothSpec {
+    /// A small, valid spec: 15 x 15, K = 10 000, two top corners pinned,
+    /// hanging vertically. A starting point for tests and examples.
+    pub fn example() -> Self {
+        Self {
+            version: SPEC_VERSION,
+            grid: GridSpec {
+                nx: 15,
+                ny: 15,
+                spacing: 0.1,
+                orientation: Orientation::Vertical,
+            },
+            particle_mass: 1.0,
+            springs: SpringSpec {
+                topology: 8,
+                stiffness: 10_000.0,
+                structural: None,
+                shear: None,
+                bend: None,
+                damper: 0.0,
+            },
+            gravity: default_gravity(),
+            damping: 0.99,
+            wind: WindSpec::default(),
+            pins: PinSpec {
+                preset: PinPreset::TopCorners,
+                points: Vec::new(),
+            },
+            integrator: IntegratorSpec::default(),
+            run: RunSpec::default(),
+            seed: 1,
+        }
+    }
+}

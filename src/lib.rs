@@ -1,0 +1,17 @@
+//! telar: mass-spring cloth simulation after Provot (1995).
+//!
+//! # Layout
+//!
+//! - [`cloth`]: the physics. Spec and validation, mesh, struct-of-arrays
+//!   state, one file per force and per integrator, observables, the
+//!   simulation loop. Synchronous, deterministic, no I/O.
+//! - [`io`]: extended XYZ trajectories, CSV series, atomic file writes.
+//! - [`run`]: a batch run from a spec to an output folder.
+//! - [`bench`]: the standard throughput workload and the reference program.
+//! - [`cli`]: the `telar` command line (`run`, `validate`, `bench`).
+
+pub mod bench;
+pub mod cli;
+pub mod cloth;
+pub mod io;
+pub mod run;
