@@ -41,6 +41,10 @@ pub struct ForceModel {
     /// Unit normals at the positions of the last [`ForceModel::prepare`].
     pub normals: Field3,
     pub split: Split,
+    /// The springs as evaluated: once each, from their forward end.
+    pub forward: springs::ForwardStencil,
+    /// One ring of spring rows per block of rows.
+    scratch: Vec<f64>,
 }
 
 impl ForceModel {
@@ -51,6 +55,9 @@ impl ForceModel {
             .iter()
             .map(|&pinned| if pinned { 0.0 } else { 1.0 / p.mass })
             .collect();
+        let forward = springs::ForwardStencil::new(&mesh.stencil, mesh.nx);
+        let blocks = mesh.ny.div_ceil(split.rows);
+        let scratch = vec![0.0; blocks * forward.scratch_len()];
         ForceModel {
             mass: p.mass,
             inv_mass,
@@ -63,6 +70,8 @@ impl ForceModel {
             triangles: mesh.triangles.clone(),
             normals: Field3::zeros(mesh.nx, mesh.ny),
             split,
+            forward,
+            scratch,
         }
     }
 
@@ -78,29 +87,53 @@ impl ForceModel {
         }
     }
 
-    /// Acceleration of row `j` at `(x, v)` into `a`. Call [`Self::prepare`]
-    /// with the same `x` first.
-    pub fn accel_row(&self, j: usize, x: &Field3, v: &Field3, a: [&mut [f64]; 3]) {
-        let [ax, ay, az] = a;
+    /// Accelerations of rows `j0..j0 + rows` at `(x, v)` into `out` (those
+    /// rows' blocks), using `scratch` (one worker's ring of spring rows).
+    /// Call [`Self::prepare`] with the same `x` first.
+    pub fn accel_block(&self, j0: usize, x: &Field3, v: &Field3, scratch: &mut [f64], out: &mut [f64]) {
+        let (nx, len) = (x.nx(), x.row_len());
+        let rows = out.len() / len;
+        let fs = &self.forward;
+        let (slots, slot_len) = (fs.slots(), fs.slot_len());
+        let damper = (self.damper > 0.0).then_some((self.damper, v));
         let g = [self.gravity.x, self.gravity.y, self.gravity.z];
-        gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
-        let vr = v.row(j);
-        if self.damping > 0.0 {
-            drag::add_row(self.damping, vr, [&mut *ax, &mut *ay, &mut *az]);
-        }
-        if self.has_wind() {
-            let n = self.normals.row(j);
-            wind::add_row(self.viscosity, self.wind, n, vr, [&mut *ax, &mut *ay, &mut *az]);
-        }
-        springs::add_hooke_row(j, x, &self.stencil, [&mut *ax, &mut *ay, &mut *az]);
-        if self.damper > 0.0 {
-            springs::add_damper_row(j, x, v, &self.stencil, self.damper, [&mut *ax, &mut *ay, &mut *az]);
-        }
-        let nx = x.nx();
-        let inv = &self.inv_mass[j * nx..(j + 1) * nx];
-        for c in [ax, ay, az] {
-            for (ac, w) in c.iter_mut().zip(inv) {
-                *ac *= w;
+        for r in j0.saturating_sub(fs.halo)..j0 + rows {
+            let at = (r % slots) * slot_len;
+            if r < j0 {
+                springs::forward_row(r, x, damper, fs, &mut scratch[at..at + slot_len], None);
+                continue;
+            }
+            let block = &mut out[(r - j0) * len..(r - j0 + 1) * len];
+            let [ax, ay, az] = split_row_mut(block, nx);
+            gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
+            let vr = v.row(r);
+            if self.damping > 0.0 {
+                drag::add_row(self.damping, vr, [&mut *ax, &mut *ay, &mut *az]);
+            }
+            if self.has_wind() {
+                let n = self.normals.row(r);
+                wind::add_row(self.viscosity, self.wind, n, vr, [&mut *ax, &mut *ay, &mut *az]);
+            }
+            springs::forward_row(
+                r,
+                x,
+                damper,
+                fs,
+                &mut scratch[at..at + slot_len],
+                Some([&mut *ax, &mut *ay, &mut *az]),
+            );
+            let ring = &*scratch;
+            springs::gather_row(
+                r,
+                fs,
+                |row| &ring[(row % slots) * slot_len..(row % slots + 1) * slot_len],
+                [&mut *ax, &mut *ay, &mut *az],
+            );
+            let inv = &self.inv_mass[r * nx..(r + 1) * nx];
+            for c in [ax, ay, az] {
+                for (ac, w) in c.iter_mut().zip(inv) {
+                    *ac *= w;
+                }
             }
         }
     }
@@ -108,12 +141,38 @@ impl ForceModel {
     /// Accelerations of every particle at `(x, v)` into `a`.
     pub fn accelerations(&mut self, x: &Field3, v: &Field3, a: &mut Field3) {
         self.prepare(x);
-        let (nx, len) = (x.nx(), x.row_len());
+        let block = self.split.rows * x.row_len();
+        let mut scratch = std::mem::take(&mut self.scratch);
         let this = &*self;
         a.flat_mut()
-            .par_chunks_mut(len)
-            .with_min_len(this.split.rows)
+            .par_chunks_mut(block)
+            .zip(scratch.par_chunks_mut(this.forward.scratch_len()))
             .enumerate()
-            .for_each(|(j, block)| this.accel_row(j, x, v, split_row_mut(block, nx)));
+            .for_each(|(b, (out, ring))| this.accel_block(b * this.split.rows, x, v, ring, out));
+        self.scratch = scratch;
+    }
+
+    /// Accelerations at `(x, v)` into `a`, then `finish(first_row, a_block,
+    /// other_block)` on each block of rows while it is hot in cache
+    /// (`other` is a field the caller updates from the new accelerations).
+    pub fn accelerations_then<F>(&mut self, x: &Field3, v: &Field3, a: &mut Field3, other: &mut Field3, finish: F)
+    where
+        F: Fn(usize, &[f64], &mut [f64]) + Sync,
+    {
+        self.prepare(x);
+        let block = self.split.rows * x.row_len();
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let this = &*self;
+        a.flat_mut()
+            .par_chunks_mut(block)
+            .zip(other.flat_mut().par_chunks_mut(block))
+            .zip(scratch.par_chunks_mut(this.forward.scratch_len()))
+            .enumerate()
+            .for_each(|(b, ((out, oth), ring))| {
+                let j0 = b * this.split.rows;
+                this.accel_block(j0, x, v, ring, out);
+                finish(j0, out, oth);
+            });
+        self.scratch = scratch;
     }
 }

@@ -18,12 +18,10 @@
 //!
 //! Reference: D. Beeman, J. Comput. Phys. 20 (1976) 130.
 
-use rayon::prelude::*;
-
 use super::{Integrator, zip2_mut};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::spec::Method;
-use crate::cloth::state::{Field3, State, split_row_mut};
+use crate::cloth::state::{Field3, State};
 
 /// Beeman state: current and previous acceleration, scratch.
 #[derive(Debug, Clone)]
@@ -76,6 +74,7 @@ impl Integrator for Beeman {
             self.bootstrap(s, forces, dt);
         }
         let chunk = forces.split.elems;
+        let s_row_len = s.x.row_len();
         let dt2 = dt * dt;
         {
             let (v, a, ap) = (s.v.flat(), self.a.flat(), self.a_prev.flat());
@@ -87,27 +86,13 @@ impl Integrator for Beeman {
                 }
             });
         }
-        forces.prepare(&s.x);
-        let (x, vp) = (&s.x, &self.v_pred);
-        let (a, ap) = (&self.a, &self.a_prev);
-        let nx = x.nx();
-        let len = x.row_len();
-        let f = &*forces;
-        s.v.flat_mut()
-            .par_chunks_mut(len)
-            .zip(self.a_next.flat_mut().par_chunks_mut(len))
-            .with_min_len(f.split.rows)
-            .enumerate()
-            .for_each(|(j, (v_block, an_block))| {
-                f.accel_row(j, x, vp, split_row_mut(an_block, nx));
-                let a_block = &a.flat()[j * len..(j + 1) * len];
-                let ap_block = &ap.flat()[j * len..(j + 1) * len];
-                for m in 0..len {
-                    v_block[m] += (5.0 / 12.0 * an_block[m] + 2.0 / 3.0 * a_block[m]
-                        - 1.0 / 12.0 * ap_block[m])
-                        * dt;
-                }
-            });
+        let (a, ap) = (self.a.flat(), self.a_prev.flat());
+        forces.accelerations_then(&s.x, &self.v_pred, &mut self.a_next, &mut s.v, |j0, an, v| {
+            let o = j0 * s_row_len;
+            for m in 0..v.len() {
+                v[m] += (5.0 / 12.0 * an[m] + 2.0 / 3.0 * a[o + m] - 1.0 / 12.0 * ap[o + m]) * dt;
+            }
+        });
         // a_prev <- a, a <- a_next, a_next <- (old a_prev, now scratch).
         std::mem::swap(&mut self.a_prev, &mut self.a);
         std::mem::swap(&mut self.a, &mut self.a_next);

@@ -12,12 +12,10 @@
 //! dampers the velocity update is Heun's trapezoid, still second order.
 //! Stable for `omega dt < 2`. One force evaluation per step.
 
-use rayon::prelude::*;
-
 use super::{Integrator, zip2_mut};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::spec::Method;
-use crate::cloth::state::{Field3, State, split_row_mut};
+use crate::cloth::state::{Field3, State};
 
 /// Velocity Verlet: current acceleration and scratch.
 #[derive(Debug, Clone)]
@@ -63,22 +61,14 @@ impl Integrator for VelocityVerlet {
                 }
             });
         }
-        forces.prepare(&s.x);
-        let (x, vp, a) = (&s.x, &self.v_pred, &self.a);
-        let (nx, len) = (x.nx(), x.row_len());
-        let f = &*forces;
-        s.v.flat_mut()
-            .par_chunks_mut(len)
-            .zip(self.a_next.flat_mut().par_chunks_mut(len))
-            .with_min_len(f.split.rows)
-            .enumerate()
-            .for_each(|(j, (v_block, an_block))| {
-                f.accel_row(j, x, vp, split_row_mut(an_block, nx));
-                let a_block = &a.flat()[j * len..(j + 1) * len];
-                for m in 0..len {
-                    v_block[m] += 0.5 * (a_block[m] + an_block[m]) * dt;
-                }
-            });
+        let a = self.a.flat();
+        let len = s.x.row_len();
+        forces.accelerations_then(&s.x, &self.v_pred, &mut self.a_next, &mut s.v, |j0, an, v| {
+            let o = j0 * len;
+            for m in 0..v.len() {
+                v[m] += 0.5 * (a[o + m] + an[m]) * dt;
+            }
+        });
         std::mem::swap(&mut self.a, &mut self.a_next);
     }
 }
