@@ -123,7 +123,7 @@ impl Mesh {
                 let (fi, fj) = (i as f64 * s, j as f64 * s);
                 let pos = match p.orientation {
                     Orientation::Horizontal => Vector3::new(fi, 0.0, fj),
-                    Orientation::Vertical => Vector3::new(fi, -fj, 0.0),
+                    Orientation::Vertical => Vector3::new(fi, 0.0 - fj, 0.0),
                 };
                 x0.set(j * nx + i, pos);
             }

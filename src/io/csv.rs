@@ -1,7 +1,6 @@
 //! CSV tables: a header line, then one row per record, each row written
 //! whole with one call.
 
-use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{self, Write};
 use std::path::Path;
@@ -39,7 +38,7 @@ impl CsvWriter {
             if n > 0 {
                 self.buf.push(',');
             }
-            let _ = write!(self.buf, "{v}");
+            super::push_f64(&mut self.buf, *v);
         }
         self.buf.push('\n');
         self.file.write_all(self.buf.as_bytes())

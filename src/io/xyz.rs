@@ -85,17 +85,11 @@ pub fn format_frame(
     let _ = writeln!(out, "{PROPERTIES} Time={time} Step={step} pbc=\"F F F\"");
     for p in 0..n {
         let (x, v) = (state.x.get(p), state.v.get(p));
-        let _ = writeln!(
-            out,
-            "X {} {} {} {} {} {} {} {}",
-            x.x,
-            x.y,
-            x.z,
-            v.x,
-            v.y,
-            v.z,
-            strain_energy[p],
-            u8::from(pinned[p])
-        );
+        out.push('X');
+        for value in [x.x, x.y, x.z, v.x, v.y, v.z, strain_energy[p]] {
+            out.push(' ');
+            super::push_f64(out, value);
+        }
+        out.push_str(if pinned[p] { " 1\n" } else { " 0\n" });
     }
 }
