@@ -387,9 +387,11 @@ pub struct StableDt {
 ///
 /// `k_max` is the largest stiffness sum at a particle; by Gershgorin the
 /// stiffness matrix's largest eigenvalue over `m` is at most
-/// `omega_max^2 = 2 k_max / m`. Verlet-type schemes (Beeman, symplectic
-/// Euler, velocity Verlet) are stable for `omega dt < 2`, RK4 for
-/// `omega dt < 2 sqrt 2`. Linear drag and spring dampers bound the step by
+/// `omega_max^2 = 2 k_max / m`. On the oscillator `a = -omega^2 x`,
+/// symplectic Euler and velocity Verlet are stable for `omega dt < 2`, RK4
+/// for `omega dt < 2 sqrt 2`, and the report's Beeman (Adams-Moulton
+/// corrector) for `omega dt < sqrt 3` (the largest root of its step matrix
+/// reaches 1 there; `tests/stability.rs` checks both sides). Linear drag and spring dampers bound the step by
 /// `dt < 2 m / (c + k_f + 2 kd_max)` in the same way.
 #[allow(clippy::too_many_arguments)]
 pub fn stable_dt(
@@ -418,7 +420,8 @@ pub fn stable_dt(
     }
     let reach = match method {
         Method::Rk4 => 2.0 * std::f64::consts::SQRT_2,
-        _ => 2.0,
+        Method::Beeman => 3.0f64.sqrt(),
+        Method::SymplecticEuler | Method::VelocityVerlet => 2.0,
     };
     let omega_max = (2.0 * k_max / mass).sqrt();
     let dt_spring = if omega_max > 0.0 {

@@ -7,16 +7,23 @@
 //! v(t+dt)      = v + (5/12) a(t+dt) dt + (2/3) a dt - (1/12) a(t-dt) dt
 //! ```
 //!
-//! One force evaluation per step. Positions are those of Verlet (global
-//! order 2); the corrected velocity is locally third order. Velocity-dependent
-//! forces (drag, wind, dampers) see the predicted velocity. Stable for
-//! `omega dt < 2`.
+//! One force evaluation per step. The corrector is the third-order
+//! Adams-Moulton formula (Beeman's 1976 original corrects with
+//! `(1/3, 5/6, -1/6)`, which makes positions those of Verlet; this form does
+//! not), so positions and velocities both converge at third order, as the
+//! tests measure. The price: it is not symplectic. On the oscillator
+//! `a = -omega^2 x` each step scales the amplitude by about
+//! `1 - (omega dt)^4 / 24` (a slow numerical damping, 4e-6 per step at
+//! `omega dt = 0.1`) and it is stable only for `omega dt < sqrt 3`, not 2.
+//! Velocity-dependent forces (drag, wind, dampers) see the predicted velocity.
 //!
 //! Bootstrap (the report's `eulerPos`/`eulerVel`): the first step needs
 //! `a(-dt)`, found by one Euler step backwards from the initial state:
 //! `x(-dt) = x - v dt + a dt²/2`, `v(-dt) = v - a dt`, `a(-dt) = F(x(-dt), v(-dt)) / m`.
 //!
-//! Reference: D. Beeman, J. Comput. Phys. 20 (1976) 130.
+//! Reference: D. Beeman, J. Comput. Phys. 20 (1976) 130; the
+//! predictor-corrector form as in Allen & Tildesley, *Computer Simulation of
+//! Liquids*.
 
 use super::{Integrator, zip2_mut};
 use crate::cloth::forces::ForceModel;

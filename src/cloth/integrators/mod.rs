@@ -2,7 +2,7 @@
 //!
 //! | method | file | order | force evaluations per step |
 //! |---|---|---|---|
-//! | Beeman predictor-corrector | `beeman.rs` | 2 (positions), 3 local in v | 1 |
+//! | Beeman predictor-corrector (the report's) | `beeman.rs` | 3 | 1 |
 //! | symplectic (semi-implicit) Euler | `symplectic_euler.rs` | 1 | 1 |
 //! | velocity Verlet | `verlet.rs` | 2 | 1 |
 //! | classic Runge-Kutta | `rk4.rs` | 4 | 4 |

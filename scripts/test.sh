@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# The whole check of the crate, run from the repository root:
+#
+#   scripts/test.sh                    fmt, clippy, tests, then the trajectory check
+#   scripts/test.sh --trajectory-only  only the trajectory check
+#
+# The trajectory check runs a short example and reads its trajectory.xyz
+# with OVITO and ASE (scripts/check_trajectory.py), from a virtual
+# environment in .venv that this script creates and fills when needed.
+# PYTHON picks the interpreter that creates .venv (default python3).
+set -euo pipefail
+
+if [[ ! -f Cargo.toml || ! -f scripts/check_trajectory.py ]]; then
+    echo "scripts/test.sh: run me from the repository root" >&2
+    exit 2
+fi
+
+lint_and_test=1
+case "${1:-}" in
+    "") ;;
+    --trajectory-only) lint_and_test=0 ;;
+    *)
+        echo "usage: scripts/test.sh [--trajectory-only]" >&2
+        exit 2
+        ;;
+esac
+
+step() { printf '\n== %s\n' "$*"; }
+
+# (a) Python environment with OVITO and ASE.
+venv=.venv
+py="$venv/bin/python"
+if [[ ! -x "$py" ]]; then
+    step "creating $venv"
+    "${PYTHON:-python3}" -m venv "$venv"
+fi
+if ! "$py" -c 'import ovito, ase' >/dev/null 2>&1; then
+    step "installing ovito and ase into $venv"
+    "$py" -m pip install --quiet --disable-pip-version-check --upgrade pip
+    "$py" -m pip install --quiet --disable-pip-version-check ovito ase
+fi
+
+# (b) Formatting, lints, tests.
+if [[ $lint_and_test == 1 ]]; then
+    step "cargo fmt --check"
+    cargo fmt --check
+    step "cargo clippy --all-targets -- -D warnings"
+    cargo clippy --all-targets -- -D warnings
+    step "cargo test"
+    cargo test
+fi
+
+# (c) A short run, read back by OVITO and ASE.
+step "cargo build"
+cargo build
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+"$py" - examples/two-corners.json "$tmp/spec.json" <<'EOF'
+import json, sys
+spec = json.load(open(sys.argv[1]))
+spec.setdefault("run", {}).update(duration=0.05, record_interval=0.01)
+json.dump(spec, open(sys.argv[2], "w"), indent=2)
+EOF
+step "telar run (examples/two-corners.json, run.duration 0.05 s, record_interval 0.01 s)"
+target/debug/telar run "$tmp/spec.json" --out "$tmp/out" --quiet
+step "scripts/check_trajectory.py"
+"$py" scripts/check_trajectory.py "$tmp/out"

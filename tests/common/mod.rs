@@ -1,0 +1,44 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use telar::cloth::spec::{ClothSpec, Method, Orientation, PinPreset};
+use telar::cloth::{Params, Simulation};
+
+/// A spec with no gravity, damping or wind: a blank to fill in.
+pub fn blank(nx: u32, ny: u32, orientation: Orientation) -> ClothSpec {
+    let mut s = ClothSpec::example();
+    s.grid.nx = nx;
+    s.grid.ny = ny;
+    s.grid.orientation = orientation;
+    s.gravity = [0.0, 0.0, 0.0];
+    s.damping = 0.0;
+    s.pins.preset = PinPreset::None;
+    s.run.duration = 1.0;
+    s.run.record_interval = 0.01;
+    s
+}
+
+pub fn with_method(mut s: ClothSpec, method: Method, dt: f64) -> ClothSpec {
+    s.integrator.method = method;
+    s.integrator.dt = dt;
+    s.run.record_interval = s.run.record_interval.max(dt);
+    s
+}
+
+pub fn sim(spec: &ClothSpec, threads: usize) -> Simulation {
+    let params = Params::from_spec(spec).unwrap_or_else(|e| panic!("test spec is invalid: {e}"));
+    Simulation::new(params, threads)
+}
+
+/// Deterministic pseudo-random numbers in [-1, 1) (a 64-bit LCG).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
