@@ -131,7 +131,9 @@ pub fn find_ceiling_sources(explicit: Option<&Path>) -> Option<PathBuf> {
     }
     candidates.push("../shared/bench/ceiling".into());
     candidates.push("shared/bench/ceiling".into());
-    candidates.into_iter().find(|d| d.join("build.sh").is_file())
+    candidates
+        .into_iter()
+        .find(|d| d.join("build.sh").is_file())
 }
 
 /// Build the reference with its own `build.sh` into `build_dir` (once).
@@ -153,7 +155,12 @@ pub fn build_ceiling(sources: &Path, build_dir: &Path) -> anyhow::Result<PathBuf
 /// Run the reference on the workload.
 pub fn run_ceiling(exe: &Path, n: u32, steps: u64, threads: usize) -> anyhow::Result<Reference> {
     let out = Command::new(exe)
-        .args([n.to_string(), steps.to_string(), threads.to_string(), "12".into()])
+        .args([
+            n.to_string(),
+            steps.to_string(),
+            threads.to_string(),
+            "12".into(),
+        ])
         .output()
         .with_context(|| format!("cannot run {}", exe.display()))?;
     let text = String::from_utf8_lossy(&out.stdout);

@@ -83,7 +83,8 @@ pub fn run(spec: &ClothSpec, params: Params, opts: &RunOptions) -> anyhow::Resul
     let p = sim.params().clone();
     let mut observer = Observer::new(sim.mesh());
     let mut rest = RestDetector::new(p.rest, p.particles());
-    let mut xyz = XyzWriter::create(&path("trajectory.xyz")).with_context(|| ctx(&opts.out, "trajectory.xyz"))?;
+    let mut xyz = XyzWriter::create(&path("trajectory.xyz"))
+        .with_context(|| ctx(&opts.out, "trajectory.xyz"))?;
     let mut csv = CsvWriter::create(&path("series.csv"), &Observables::columns())
         .with_context(|| ctx(&opts.out, "series.csv"))?;
     let bar = progress_bar(opts.progress, p.steps);
@@ -117,7 +118,8 @@ pub fn run(spec: &ClothSpec, params: Params, opts: &RunOptions) -> anyhow::Resul
         last = observer.observe(&sim);
     }
     let frames = xyz.frames();
-    xyz.finish().with_context(|| ctx(&opts.out, "trajectory.xyz"))?;
+    xyz.finish()
+        .with_context(|| ctx(&opts.out, "trajectory.xyz"))?;
     csv.finish().with_context(|| ctx(&opts.out, "series.csv"))?;
     let summary = RunSummary {
         spec: spec.clone(),

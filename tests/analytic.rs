@@ -21,10 +21,13 @@ fn oscillator(method: Method, dt: f64, steps: u64) -> Vec<f64> {
     s.run.duration = steps as f64 * dt;
     let mut sim = sim(&with_method(s, method, dt), 1);
     let rest = sim.state().x.get(1);
-    sim.state_mut().x.set(1, rest - Vector3::new(0.0, DELTA, 0.0));
+    sim.state_mut()
+        .x
+        .set(1, rest - Vector3::new(0.0, DELTA, 0.0));
     let mut out = Vec::with_capacity(steps as usize);
     for _ in 0..steps {
-        sim.advance(1).expect("a stable oscillator does not diverge");
+        sim.advance(1)
+            .expect("a stable oscillator does not diverge");
         out.push(sim.state().x.get(1).y - rest.y);
     }
     out
@@ -127,7 +130,10 @@ fn a_damped_free_fall_follows_the_closed_form_at_each_methods_order() {
     for (method, dt, expected_ratio, tolerance) in cases {
         let coarse = free_fall_error(method, dt);
         let fine = free_fall_error(method, dt / 2.0);
-        assert!(coarse < tolerance, "{method:?}: relative error {coarse:e} at dt = {dt}");
+        assert!(
+            coarse < tolerance,
+            "{method:?}: relative error {coarse:e} at dt = {dt}"
+        );
         let ratio = coarse / fine;
         assert!(
             (ratio / expected_ratio - 1.0).abs() < 0.15,
@@ -153,7 +159,10 @@ fn without_damping_beeman_keeps_the_total_energy_to_one_part_in_a_million() {
     }
     assert!(scale > 1.0, "the cloth fell (|E_grav| up to {scale} J)");
     let drift = worst / scale;
-    assert!(drift < 1e-6, "energy drift {drift:e} of {scale} J over 1e5 steps");
+    assert!(
+        drift < 1e-6,
+        "energy drift {drift:e} of {scale} J over 1e5 steps"
+    );
 }
 
 #[test]
@@ -218,7 +227,11 @@ fn a_hanging_chain_stretches_each_spring_by_the_weight_below_it() {
     }
     let o = sim.observe();
     let weight = n as f64 * m * g;
-    assert!(((o.pin_reaction[1] - weight) / weight).abs() < 1e-6, "pin holds the weight: {:?}", o.pin_reaction);
+    assert!(
+        ((o.pin_reaction[1] - weight) / weight).abs() < 1e-6,
+        "pin holds the weight: {:?}",
+        o.pin_reaction
+    );
 }
 
 #[test]
@@ -254,7 +267,8 @@ fn without_external_forces_momentum_is_conserved_by_every_integrator() {
             let x = st.x.get(p) + Vector3::new(rng.next(), rng.next(), rng.next()) * 0.01;
             st.x.set(p, x);
         }
-        let momentum = |sim: &telar::cloth::Simulation| -> Vector3<f64> { sim.state().v.iter().sum() };
+        let momentum =
+            |sim: &telar::cloth::Simulation| -> Vector3<f64> { sim.state().v.iter().sum() };
         let before = momentum(&sim);
         sim.advance(2000).expect("stable");
         let after = momentum(&sim);

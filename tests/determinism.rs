@@ -8,7 +8,11 @@ use telar::run::{RunOptions, run};
 
 fn bits(sim: &telar::cloth::Simulation) -> Vec<u64> {
     let s = sim.state();
-    s.x.flat().iter().chain(s.v.flat()).map(|v| v.to_bits()).collect()
+    s.x.flat()
+        .iter()
+        .chain(s.v.flat())
+        .map(|v| v.to_bits())
+        .collect()
 }
 
 /// Large enough (80 x 60 = 4800 particles) for the parallel passes to split.
@@ -51,7 +55,9 @@ fn one_and_two_threads_give_bit_identical_states_for_every_integrator() {
 fn two_runs_of_a_spec_write_byte_identical_files_whatever_the_threads() {
     let s = spec(Method::Beeman);
     let params = telar::cloth::Params::from_spec(&s).expect("valid");
-    let dirs: Vec<tempfile::TempDir> = (0..3).map(|_| tempfile::tempdir().expect("tempdir")).collect();
+    let dirs: Vec<tempfile::TempDir> = (0..3)
+        .map(|_| tempfile::tempdir().expect("tempdir"))
+        .collect();
     for (n, dir) in dirs.iter().enumerate() {
         let opts = RunOptions {
             out: dir.path().to_path_buf(),
@@ -64,7 +70,10 @@ fn two_runs_of_a_spec_write_byte_identical_files_whatever_the_threads() {
         let first = std::fs::read(dirs[0].path().join(name)).expect("read");
         assert!(!first.is_empty());
         for dir in &dirs[1..] {
-            assert!(first == std::fs::read(dir.path().join(name)).expect("read"), "{name} differs");
+            assert!(
+                first == std::fs::read(dir.path().join(name)).expect("read"),
+                "{name} differs"
+            );
         }
     }
 }

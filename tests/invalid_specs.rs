@@ -64,7 +64,7 @@ fn cases() -> Vec<Case> {
         case(
             "a NaN token in the JSON",
             "damping",
-            &["expected value"],
+            &["no NaN", "finite"],
             with_raw_token("damping", "NaN"),
         ),
         case(
@@ -109,13 +109,13 @@ fn cases() -> Vec<Case> {
         case(
             "an unknown top-level field",
             "colour",
-            &["unknown field", "colour"],
+            &["not a field", "expected"],
             changed(|s| s["colour"] = json!("red")),
         ),
         case(
             "an unknown nested field",
             "grid.colour",
-            &["unknown field", "colour"],
+            &["not a field", "expected"],
             changed(|s| s["grid"]["colour"] = json!("red")),
         ),
         case(
@@ -173,9 +173,8 @@ fn cases() -> Vec<Case> {
         ),
         case(
             "the required springs missing",
-            // serde reports a missing field at its parent: the whole spec.
-            "spec",
-            &["missing field", "springs"],
+            "springs",
+            &["required", "missing"],
             changed(|s| {
                 s.as_object_mut().map(|o| o.remove("springs"));
             }),
@@ -244,17 +243,17 @@ fn cases() -> Vec<Case> {
             changed(|s| s["gravity"] = json!([0.0, "@@RAW@@", 0.0]))
                 .replace("\"@@RAW@@\"", "-1e999"),
         ),
-        case("an empty file", "spec", &["EOF"], String::new()),
+        case("an empty file", "spec", &["empty"], String::new()),
         case(
             "a file that is not JSON",
             "spec",
-            &["line 1"],
+            &["not valid JSON", "line 1"],
             "this is not a cloth spec\n".to_string(),
         ),
         case(
             "trailing garbage after the JSON",
             "spec",
-            &["trailing characters"],
+            &["after the JSON object"],
             changed(|_| {}) + "\n}garbage\n",
         ),
         case(

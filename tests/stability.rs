@@ -23,7 +23,9 @@ fn growth(method: Method, w_dt: f64) -> f64 {
     p.dt = w_dt / 10.0; // past the spec's (conservative) bound on purpose
     let mut sim = Simulation::new(p, 1);
     let rest = sim.state().x.get(1);
-    sim.state_mut().x.set(1, rest - Vector3::new(0.0, 1e-6, 0.0));
+    sim.state_mut()
+        .x
+        .set(1, rest - Vector3::new(0.0, 1e-6, 0.0));
     let mut worst = 0.0f64;
     for _ in 0..3000 {
         if sim.advance(1).is_err() {
@@ -46,7 +48,10 @@ fn each_scheme_is_stable_just_inside_its_limit_and_unstable_just_outside() {
         let inside = growth(method, 0.98 * limit);
         let outside = growth(method, 1.02 * limit);
         assert!(inside < 10.0, "{method:?} at 0.98 x limit grew {inside}x");
-        assert!(outside > 1e3, "{method:?} at 1.02 x limit grew only {outside}x");
+        assert!(
+            outside > 1e3,
+            "{method:?} at 1.02 x limit grew only {outside}x"
+        );
     }
 }
 
@@ -65,7 +70,11 @@ fn the_spec_bound_is_safe_on_a_stiff_cloth() {
         sim.advance(20_000)
             .unwrap_or_else(|e| panic!("{method:?} at 0.95 x bound: {e}"));
         let o = sim.observe();
-        assert!(o.max_strain < 1.0, "{method:?}: max strain {}", o.max_strain);
+        assert!(
+            o.max_strain < 1.0,
+            "{method:?}: max strain {}",
+            o.max_strain
+        );
     }
 }
 
@@ -79,7 +88,9 @@ fn a_diverging_run_stops_naming_the_step_and_the_particle() {
     p.dt = 0.05; // far past the bound
     let mut sim = Simulation::new(p, 1);
     let err = sim.advance(100_000).expect_err("must diverge");
-    let SimError::Diverged { step, i, j, reason, .. } = &err;
+    let SimError::Diverged {
+        step, i, j, reason, ..
+    } = &err;
     assert!(*step > 0 && *step < 100_000, "{err}");
     assert!(*i < 6 && *j < 6, "{err}");
     assert!(reason.contains("not finite"), "{err}");

@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::bench::{Measurement, build_ceiling, find_ceiling_sources, measure, run_ceiling, steps_for};
+use crate::bench::{
+    Measurement, build_ceiling, find_ceiling_sources, measure, run_ceiling, steps_for,
+};
 use crate::cloth::spec::Method;
 
 pub fn bench(

@@ -255,12 +255,10 @@ impl RestDetector {
                 .window
                 .iter()
                 .all(|&(_, k, _)| k / n < self.rest.kinetic_per_particle);
-            let (lo, hi) = self
-                .window
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(_, _, g)| {
-                    (lo.min(g), hi.max(g))
-                });
+            let (lo, hi) = self.window.iter().fold(
+                (f64::INFINITY, f64::NEG_INFINITY),
+                |(lo, hi), &(_, _, g)| (lo.min(g), hi.max(g)),
+            );
             let scale = lo.abs().max(hi.abs());
             let settled =
                 hi - lo <= self.rest.gravity_change * scale + self.rest.kinetic_per_particle * n;

@@ -290,7 +290,15 @@ impl Params {
         if c.ok_at("run.rest.window") && c.ok_at("run.record_interval") {
             window_frames = ((r.rest.window / r.record_interval).round() as usize).max(1);
         }
-        if c.errors.is_empty() {
+        let stability_inputs = [
+            "grid",
+            "particle_mass",
+            "springs",
+            "damping",
+            "wind.viscosity",
+            "integrator.dt",
+        ];
+        if stability_inputs.iter().all(|f| c.ok_at(f)) {
             let stiffness = FamilyStiffness {
                 structural: s.structural.unwrap_or(s.stiffness),
                 shear: s.shear.unwrap_or(s.stiffness),
@@ -359,18 +367,69 @@ impl Params {
 
 /// Parse JSON text into a [`ClothSpec`]; errors name the field path.
 pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
+    if text.trim().is_empty() {
+        return Err(SpecError::one("spec", "is empty: expected a JSON object"));
+    }
     let mut de = serde_json::Deserializer::from_str(text);
     let spec: ClothSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
-        let field = if path == "." || path.is_empty() {
-            "spec".to_string()
-        } else {
-            path
+        let inner = e.inner();
+        let at = format!("at line {} column {}", inner.line(), inner.column());
+        let raw = inner.to_string();
+        // serde_json appends the position; we say it our way.
+        let what = raw.split(" at line ").next().unwrap_or(&raw).to_string();
+        let join = |name: &str| {
+            if path == "." || path.is_empty() {
+                name.to_string()
+            } else {
+                format!("{path}.{name}")
+            }
         };
-        SpecError::one(field, e.inner().to_string())
+        let field = if path == "." || path.is_empty() { "spec".to_string() } else { path.clone() };
+        let named = |prefix: &str| {
+            what.strip_prefix(prefix)
+                .and_then(|rest| rest.split('`').next())
+                .map(str::to_string)
+        };
+        if let Some(name) = named("missing field `") {
+            return SpecError::one(join(&name), format!("is required but missing ({at})"));
+        }
+        if let Some(name) = named("unknown field `") {
+            let expected = what.split(", expected ").nth(1).unwrap_or("no other field");
+            // The path already ends at the unknown field.
+            let name = if field == "spec" { name } else { field.clone() };
+            return SpecError::one(
+                name,
+                format!("is not a field of this spec; expected {expected} ({at})"),
+            );
+        }
+        let message = match inner.classify() {
+            serde_json::error::Category::Eof => {
+                format!("the JSON ends too early ({at})")
+            }
+            serde_json::error::Category::Syntax if what == "number out of range" => {
+                format!("the number is out of range of a 64-bit float; values must be finite ({at})")
+            }
+            serde_json::error::Category::Syntax if what == "expected value" && field != "spec" => {
+                format!("expected a JSON value; JSON has no NaN or Infinity, numbers must be finite ({at})")
+            }
+            serde_json::error::Category::Syntax => {
+                format!("is not valid JSON: {what} ({at})")
+            }
+            _ => format!("{what} ({at})"),
+        };
+        SpecError::one(field, message)
     })?;
-    de.end()
-        .map_err(|e| SpecError::one("spec", format!("trailing characters after the spec: {e}")))?;
+    de.end().map_err(|e| {
+        SpecError::one(
+            "spec",
+            format!(
+                "unexpected text after the JSON object at line {} column {}",
+                e.line(),
+                e.column()
+            ),
+        )
+    })?;
     Ok(spec)
 }
 
@@ -438,7 +497,9 @@ pub fn stable_dt(
     if dt_damp < dt_spring {
         StableDt {
             dt_max: dt_damp,
-            explain: format!("2 m / (c + k_f + 2 sum kd) with m = {mass} kg, damping sum {damp_sum} kg/s"),
+            explain: format!(
+                "2 m / (c + k_f + 2 sum kd) with m = {mass} kg, damping sum {damp_sum} kg/s"
+            ),
         }
     } else {
         StableDt {
@@ -485,7 +546,10 @@ impl Checker {
         } else if value <= 0.0 {
             self.fail(field, format!("must be greater than 0, got {value}"));
         } else if value > MAX_MAGNITUDE {
-            self.fail(field, format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"));
+            self.fail(
+                field,
+                format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"),
+            );
         }
     }
 
@@ -495,14 +559,20 @@ impl Checker {
         } else if value < 0.0 {
             self.fail(field, format!("must be 0 or more, got {value}"));
         } else if value > MAX_MAGNITUDE {
-            self.fail(field, format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"));
+            self.fail(
+                field,
+                format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"),
+            );
         }
     }
 
     fn vector(&mut self, field: &str, value: [f64; 3]) {
         for (axis, v) in value.iter().enumerate() {
             if !v.is_finite() {
-                self.fail(format!("{field}[{axis}]"), format!("must be a finite number, got {v}"));
+                self.fail(
+                    format!("{field}[{axis}]"),
+                    format!("must be a finite number, got {v}"),
+                );
             } else if v.abs() > MAX_MAGNITUDE {
                 self.fail(
                     format!("{field}[{axis}]"),
@@ -517,10 +587,9 @@ impl Checker {
         if gs.every_steps == 0 {
             self.fail("wind.gusts.every_steps", "must be at least 1, got 0");
         }
-        for axis in 0..3 {
-            self.non_negative(&format!("wind.gusts.step[{axis}]"), gs.step[axis]);
-            self.non_negative(&format!("wind.gusts.max[{axis}]"), gs.max[axis]);
-            let (u, m) = (velocity[axis], gs.max[axis]);
+        for (axis, ((&step, &m), &u)) in gs.step.iter().zip(&gs.max).zip(&velocity).enumerate() {
+            self.non_negative(&format!("wind.gusts.step[{axis}]"), step);
+            self.non_negative(&format!("wind.gusts.max[{axis}]"), m);
             if u.is_finite() && m.is_finite() && u.abs() > m {
                 self.fail(
                     format!("wind.velocity[{axis}]"),

@@ -256,8 +256,10 @@ impl Simulation {
             let (x, sp) = (&self.state.x, &self.mesh.springs);
             let worst = (0..sp.len())
                 .max_by(|&s, &t| {
-                    let ls = (x.get(sp.b[s] as usize) - x.get(sp.a[s] as usize)).norm() / sp.rest[s];
-                    let lt = (x.get(sp.b[t] as usize) - x.get(sp.a[t] as usize)).norm() / sp.rest[t];
+                    let ls =
+                        (x.get(sp.b[s] as usize) - x.get(sp.a[s] as usize)).norm() / sp.rest[s];
+                    let lt =
+                        (x.get(sp.b[t] as usize) - x.get(sp.a[t] as usize)).norm() / sp.rest[t];
                     ls.total_cmp(&lt)
                 })
                 .map(|s| sp.a[s] as usize)

@@ -146,7 +146,10 @@ mod tests {
             f.set(p, Vector3::new(p as f64, 10.0 + p as f64, 20.0 + p as f64));
         }
         for p in 0..6 {
-            assert_eq!(f.get(p), Vector3::new(p as f64, 10.0 + p as f64, 20.0 + p as f64));
+            assert_eq!(
+                f.get(p),
+                Vector3::new(p as f64, 10.0 + p as f64, 20.0 + p as f64)
+            );
         }
         assert_eq!(f.row(1)[0], &[3.0, 4.0, 5.0]);
         assert_eq!(f.row(1)[2], &[23.0, 24.0, 25.0]);

@@ -30,7 +30,11 @@ impl CsvWriter {
         if values.len() != self.columns {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidInput,
-                format!("row has {} values for {} columns", values.len(), self.columns),
+                format!(
+                    "row has {} values for {} columns",
+                    values.len(),
+                    self.columns
+                ),
             ));
         }
         self.buf.clear();

@@ -22,8 +22,7 @@ use std::path::Path;
 use crate::cloth::state::State;
 
 /// The column declaration of every frame.
-pub const PROPERTIES: &str =
-    "Properties=species:S:1:pos:R:3:velo:R:3:strain_energy:R:1:pinned:I:1";
+pub const PROPERTIES: &str = "Properties=species:S:1:pos:R:3:velo:R:3:strain_energy:R:1:pinned:I:1";
 
 /// Appends frames to a trajectory file.
 #[derive(Debug)]

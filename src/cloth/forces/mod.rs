@@ -90,7 +90,14 @@ impl ForceModel {
     /// Accelerations of rows `j0..j0 + rows` at `(x, v)` into `out` (those
     /// rows' blocks), using `scratch` (one worker's ring of spring rows).
     /// Call [`Self::prepare`] with the same `x` first.
-    pub fn accel_block(&self, j0: usize, x: &Field3, v: &Field3, scratch: &mut [f64], out: &mut [f64]) {
+    pub fn accel_block(
+        &self,
+        j0: usize,
+        x: &Field3,
+        v: &Field3,
+        scratch: &mut [f64],
+        out: &mut [f64],
+    ) {
         let (nx, len) = (x.nx(), x.row_len());
         let rows = out.len() / len;
         let fs = &self.forward;
@@ -112,7 +119,13 @@ impl ForceModel {
             }
             if self.has_wind() {
                 let n = self.normals.row(r);
-                wind::add_row(self.viscosity, self.wind, n, vr, [&mut *ax, &mut *ay, &mut *az]);
+                wind::add_row(
+                    self.viscosity,
+                    self.wind,
+                    n,
+                    vr,
+                    [&mut *ax, &mut *ay, &mut *az],
+                );
             }
             springs::forward_row(
                 r,
@@ -155,8 +168,14 @@ impl ForceModel {
     /// Accelerations at `(x, v)` into `a`, then `finish(first_row, a_block,
     /// other_block)` on each block of rows while it is hot in cache
     /// (`other` is a field the caller updates from the new accelerations).
-    pub fn accelerations_then<F>(&mut self, x: &Field3, v: &Field3, a: &mut Field3, other: &mut Field3, finish: F)
-    where
+    pub fn accelerations_then<F>(
+        &mut self,
+        x: &Field3,
+        v: &Field3,
+        a: &mut Field3,
+        other: &mut Field3,
+        finish: F,
+    ) where
         F: Fn(usize, &[f64], &mut [f64]) + Sync,
     {
         self.prepare(x);

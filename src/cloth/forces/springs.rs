@@ -99,9 +99,9 @@ pub fn forward_row(
         let q = [&xq[q0..q0 + n], &yq[q0..q0 + n], &zq[q0..q0 + n]];
         let out = [&mut ox[i0..i1], &mut oy[i0..i1], &mut oz[i0..i1]];
         let Some((kd, v)) = damper else {
-            let near = near.as_mut().map(|[fx, fy, fz]| {
-                [&mut fx[i0..i1], &mut fy[i0..i1], &mut fz[i0..i1]]
-            });
+            let near = near
+                .as_mut()
+                .map(|[fx, fy, fz]| [&mut fx[i0..i1], &mut fy[i0..i1], &mut fz[i0..i1]]);
             hooke(t.k, t.rest, p, q, out, near);
             continue;
         };

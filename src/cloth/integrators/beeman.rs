@@ -94,12 +94,19 @@ impl Integrator for Beeman {
             });
         }
         let (a, ap) = (self.a.flat(), self.a_prev.flat());
-        forces.accelerations_then(&s.x, &self.v_pred, &mut self.a_next, &mut s.v, |j0, an, v| {
-            let o = j0 * s_row_len;
-            for m in 0..v.len() {
-                v[m] += (5.0 / 12.0 * an[m] + 2.0 / 3.0 * a[o + m] - 1.0 / 12.0 * ap[o + m]) * dt;
-            }
-        });
+        forces.accelerations_then(
+            &s.x,
+            &self.v_pred,
+            &mut self.a_next,
+            &mut s.v,
+            |j0, an, v| {
+                let o = j0 * s_row_len;
+                for m in 0..v.len() {
+                    v[m] +=
+                        (5.0 / 12.0 * an[m] + 2.0 / 3.0 * a[o + m] - 1.0 / 12.0 * ap[o + m]) * dt;
+                }
+            },
+        );
         // a_prev <- a, a <- a_next, a_next <- (old a_prev, now scratch).
         std::mem::swap(&mut self.a_prev, &mut self.a);
         std::mem::swap(&mut self.a, &mut self.a_next);

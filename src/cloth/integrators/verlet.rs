@@ -53,22 +53,33 @@ impl Integrator for VelocityVerlet {
         }
         {
             let (v, a) = (s.v.flat(), self.a.flat());
-            zip2_mut(forces.split.elems, &mut s.x, &mut self.v_pred, |o, x, vp| {
-                for m in 0..x.len() {
-                    let (vi, ai) = (v[o + m], a[o + m]);
-                    x[m] += vi * dt + 0.5 * ai * dt * dt;
-                    vp[m] = vi + ai * dt;
-                }
-            });
+            zip2_mut(
+                forces.split.elems,
+                &mut s.x,
+                &mut self.v_pred,
+                |o, x, vp| {
+                    for m in 0..x.len() {
+                        let (vi, ai) = (v[o + m], a[o + m]);
+                        x[m] += vi * dt + 0.5 * ai * dt * dt;
+                        vp[m] = vi + ai * dt;
+                    }
+                },
+            );
         }
         let a = self.a.flat();
         let len = s.x.row_len();
-        forces.accelerations_then(&s.x, &self.v_pred, &mut self.a_next, &mut s.v, |j0, an, v| {
-            let o = j0 * len;
-            for m in 0..v.len() {
-                v[m] += 0.5 * (a[o + m] + an[m]) * dt;
-            }
-        });
+        forces.accelerations_then(
+            &s.x,
+            &self.v_pred,
+            &mut self.a_next,
+            &mut s.v,
+            |j0, an, v| {
+                let o = j0 * len;
+                for m in 0..v.len() {
+                    v[m] += 0.5 * (a[o + m] + an[m]) * dt;
+                }
+            },
+        );
         std::mem::swap(&mut self.a, &mut self.a_next);
     }
 }
