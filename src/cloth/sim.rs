@@ -10,13 +10,13 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::forces::{ForceModel, gusts::GustWalk, wind};
+use super::forces::{ForceModel, gusts::GustWalk};
 use super::integrators::{Integrator, new_integrator};
 use super::mesh::Mesh;
 use super::observe::{Observables, Observer};
 use super::par::Split;
 use super::params::Params;
-use super::state::{Field3, State, split_row};
+use super::state::{Field3, State};
 
 /// A run that went wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -163,10 +163,14 @@ impl Simulation {
         if let Some(g) = &mut self.gusts {
             g.before_step(self.step, &mut self.forces.wind);
         }
-        self.integrator
-            .step(&mut self.state, &mut self.forces, self.params.dt);
+        let filled = self.integrator.step(
+            &mut self.state,
+            &mut self.forces,
+            self.params.dt,
+            &mut self.row_sums,
+        );
         self.step += 1;
-        let power = self.power()?;
+        let power = self.power_from(filled)?;
         let dt = self.params.dt;
         let l = &mut self.ledger;
         l.dissipated_drag += 0.5 * (l.power[0] + power[0]) * dt;
@@ -179,36 +183,24 @@ impl Simulation {
     /// Powers of drag, dampers and wind at the current state, W; fails if a
     /// velocity is not finite.
     fn power(&mut self) -> Result<[f64; 3], SimError> {
-        let (v, nx) = (&self.state.v, self.mesh.nx);
-        let len = v.row_len();
-        let wind_on = self.forces.has_wind();
-        if wind_on {
-            self.forces.prepare(&self.state.x);
+        self.power_from(false)
+    }
+
+    /// As [`Self::power`], reusing per-row sums the integrator filled if
+    /// `filled`.
+    fn power_from(&mut self, filled: bool) -> Result<[f64; 3], SimError> {
+        let v = &self.state.v;
+        if !filled {
+            if self.forces.has_wind() {
+                self.forces.prepare(&self.state.x);
+            }
+            let f = &self.forces;
+            self.row_sums
+                .par_iter_mut()
+                .with_min_len(f.split.rows)
+                .enumerate()
+                .for_each(|(j, sums)| *sums = f.row_power(j, v.row(j)));
         }
-        let f = &self.forces;
-        self.row_sums
-            .par_iter_mut()
-            .with_min_len(f.split.rows)
-            .enumerate()
-            .for_each(|(j, sums)| {
-                let [vx, vy, vz] = split_row(&v.flat()[j * len..(j + 1) * len], nx);
-                let mut v2 = 0.0;
-                for m in 0..nx {
-                    v2 += vx[m] * vx[m] + vy[m] * vy[m] + vz[m] * vz[m];
-                }
-                let mut wind_power = 0.0;
-                if wind_on {
-                    for m in 0..nx {
-                        let p = j * nx + m;
-                        if f.inv_mass[p] > 0.0 {
-                            let vp = v.get(p);
-                            wind_power +=
-                                wind::force_at(f.viscosity, f.wind, f.normals.get(p), vp).dot(&vp);
-                        }
-                    }
-                }
-                *sums = [v2, wind_power];
-            });
         let (mut v2, mut wind_power) = (0.0, 0.0);
         for s in &self.row_sums {
             v2 += s[0];

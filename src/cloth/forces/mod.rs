@@ -151,6 +151,48 @@ impl ForceModel {
         }
     }
 
+    /// Per-row power sums at velocities `v` (row `j`): `[sum |v|^2, sum over
+    /// free particles of F_wind . v]`, the latter with the normals of the last
+    /// [`Self::prepare`]. Drag power is `c` times the first.
+    pub fn row_power(&self, j: usize, v: [&[f64]; 3]) -> [f64; 2] {
+        let [vx, vy, vz] = v;
+        let nx = vx.len();
+        let mut v2 = 0.0;
+        for m in 0..nx {
+            v2 += vx[m] * vx[m] + vy[m] * vy[m] + vz[m] * vz[m];
+        }
+        let mut wind_power = 0.0;
+        if self.has_wind() {
+            let n = self.normals.row(j);
+            let inv = &self.inv_mass[j * nx..(j + 1) * nx];
+            for m in 0..nx {
+                if inv[m] > 0.0 {
+                    let vp = Vector3::new(vx[m], vy[m], vz[m]);
+                    let np = Vector3::new(n[0][m], n[1][m], n[2][m]);
+                    wind_power += wind::force_at(self.viscosity, self.wind, np, vp).dot(&vp);
+                }
+            }
+        }
+        [v2, wind_power]
+    }
+
+    /// Take the per-block spring scratch out, for a caller that drives its
+    /// own parallel pass over blocks with [`Self::accel_block`]; give it back
+    /// with [`Self::put_scratch`]. Blocks are `split.rows` rows each.
+    pub fn take_scratch(&mut self) -> Vec<f64> {
+        std::mem::take(&mut self.scratch)
+    }
+
+    /// Give back what [`Self::take_scratch`] took.
+    pub fn put_scratch(&mut self, scratch: Vec<f64>) {
+        self.scratch = scratch;
+    }
+
+    /// Scratch length of one block.
+    pub fn block_scratch_len(&self) -> usize {
+        self.forward.scratch_len()
+    }
+
     /// Accelerations of every particle at `(x, v)` into `a`.
     pub fn accelerations(&mut self, x: &Field3, v: &Field3, a: &mut Field3) {
         self.prepare(x);

@@ -24,47 +24,92 @@
 //! Reference: D. Beeman, J. Comput. Phys. 20 (1976) 130; the
 //! predictor-corrector form as in Allen & Tildesley, *Computer Simulation of
 //! Liquids*.
+//!
+//! Implementation: one parallel pass per step. The prediction for step
+//! n + 1 is made while step n is corrected, row by row, into buffers of its
+//! own (`x_next`, `v_pred`), so a pass reads the predicted positions of the
+//! step it evaluates and writes the next prediction without any row
+//! waiting for another. The per-row power sums for the energy books are
+//! formed in the same pass. The arithmetic is exactly the four lines above.
+
+use rayon::prelude::*;
 
 use super::{Integrator, zip2_mut};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::spec::Method;
-use crate::cloth::state::{Field3, State};
+use crate::cloth::state::{Field3, State, split_row};
 
-/// Beeman state: current and previous acceleration, scratch.
+/// Beeman state: accelerations now and one step back, the prediction of
+/// the coming step, scratch.
 #[derive(Debug, Clone)]
 pub struct Beeman {
     a: Field3,
     a_prev: Field3,
-    v_pred: Field3,
     a_next: Field3,
+    /// Predicted positions of the coming step.
+    x_next: Field3,
+    /// Predicted velocities of the coming step, and the buffer the pass
+    /// writes the following prediction into.
+    v_pred: Field3,
+    v_pred_next: Field3,
     started: bool,
 }
 
 impl Beeman {
     pub fn new(nx: usize, ny: usize) -> Self {
+        let z = Field3::zeros(nx, ny);
         Self {
-            a: Field3::zeros(nx, ny),
-            a_prev: Field3::zeros(nx, ny),
-            v_pred: Field3::zeros(nx, ny),
-            a_next: Field3::zeros(nx, ny),
+            a: z.clone(),
+            a_prev: z.clone(),
+            a_next: z.clone(),
+            x_next: z.clone(),
+            v_pred: z.clone(),
+            v_pred_next: z,
             started: false,
         }
     }
 
+    /// The report's Euler bootstrap for `a(-dt)`, then the first prediction.
     fn bootstrap(&mut self, s: &State, forces: &mut ForceModel, dt: f64) {
         forces.accelerations(&s.x, &s.v, &mut self.a);
-        // x(-dt) into a_next, v(-dt) into v_pred (both scratch here).
+        // x(-dt) into x_next, v(-dt) into v_pred (both scratch here).
         let chunk = forces.split.elems;
         let (x, v, a) = (s.x.flat(), s.v.flat(), self.a.flat());
-        zip2_mut(chunk, &mut self.a_next, &mut self.v_pred, |o, xp, vp| {
+        zip2_mut(chunk, &mut self.x_next, &mut self.v_pred, |o, xp, vp| {
             for m in 0..xp.len() {
                 xp[m] = x[o + m] - v[o + m] * dt + 0.5 * a[o + m] * dt * dt;
                 vp[m] = v[o + m] - a[o + m] * dt;
             }
         });
-        forces.accelerations(&self.a_next, &self.v_pred, &mut self.a_prev);
+        forces.accelerations(&self.x_next, &self.v_pred, &mut self.a_prev);
+        let (a, ap) = (self.a.flat(), self.a_prev.flat());
+        zip2_mut(chunk, &mut self.x_next, &mut self.v_pred, |o, xn, vp| {
+            for m in 0..xn.len() {
+                let (xi, vi, ai, api) = (x[o + m], v[o + m], a[o + m], ap[o + m]);
+                xn[m] = predict_x(xi, vi, ai, api, dt);
+                vp[m] = predict_v(vi, ai, api, dt);
+            }
+        });
         self.started = true;
     }
+}
+
+/// `x + v dt + (2/3) a dt² - (1/6) a(t-dt) dt²`
+#[inline]
+fn predict_x(x: f64, v: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
+    x + (v * dt + (2.0 / 3.0 * a - 1.0 / 6.0 * a_prev) * (dt * dt))
+}
+
+/// `v + (3/2) a dt - (1/2) a(t-dt) dt`
+#[inline]
+fn predict_v(v: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
+    v + (1.5 * a - 0.5 * a_prev) * dt
+}
+
+/// `v + (5/12) a(t+dt) dt + (2/3) a dt - (1/12) a(t-dt) dt`
+#[inline]
+fn correct_v(v: f64, a_next: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
+    v + (5.0 / 12.0 * a_next + 2.0 / 3.0 * a - 1.0 / 12.0 * a_prev) * dt
 }
 
 impl Integrator for Beeman {
@@ -76,39 +121,61 @@ impl Integrator for Beeman {
         self.started = false;
     }
 
-    fn step(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64) {
+    fn step(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        row_power: &mut [[f64; 2]],
+    ) -> bool {
         if !self.started {
             self.bootstrap(s, forces, dt);
         }
-        let chunk = forces.split.elems;
-        let s_row_len = s.x.row_len();
-        let dt2 = dt * dt;
-        {
-            let (v, a, ap) = (s.v.flat(), self.a.flat(), self.a_prev.flat());
-            zip2_mut(chunk, &mut s.x, &mut self.v_pred, |o, x, vp| {
-                for m in 0..x.len() {
-                    let (vi, ai, api) = (v[o + m], a[o + m], ap[o + m]);
-                    x[m] += vi * dt + (2.0 / 3.0 * ai - 1.0 / 6.0 * api) * dt2;
-                    vp[m] = vi + (1.5 * ai - 0.5 * api) * dt;
+        forces.prepare(&self.x_next);
+        let mut scratch = forces.take_scratch();
+        let f = &*forces;
+        let (nx, len, rows) = (s.x.nx(), s.x.row_len(), f.split.rows);
+        let block = rows * len;
+        let (x_new, v_pred) = (&self.x_next, &self.v_pred);
+        let (a, ap) = (self.a.flat(), self.a_prev.flat());
+        // Per block: a(t+dt) at the prediction, then per row: correct v,
+        // predict the next step into the old position buffer and v_pred_next,
+        // and sum the row's power.
+        s.v.flat_mut()
+            .par_chunks_mut(block)
+            .zip(s.x.flat_mut().par_chunks_mut(block))
+            .zip(self.v_pred_next.flat_mut().par_chunks_mut(block))
+            .zip(self.a_next.flat_mut().par_chunks_mut(block))
+            .zip(row_power.par_chunks_mut(rows))
+            .zip(scratch.par_chunks_mut(f.block_scratch_len()))
+            .enumerate()
+            .for_each(|(b, (((((v, x_out), vp_out), an), power), ring))| {
+                let j0 = b * rows;
+                f.accel_block(j0, x_new, v_pred, ring, an);
+                for (r, pw) in power.iter_mut().enumerate() {
+                    let (lo, hi) = (r * len, (r + 1) * len);
+                    let o = j0 * len + lo;
+                    let xn = &x_new.flat()[o..o + len];
+                    let (a_r, ap_r) = (&a[o..o + len], &ap[o..o + len]);
+                    let (v_r, an_r) = (&mut v[lo..hi], &an[lo..hi]);
+                    let (xo_r, vpo_r) = (&mut x_out[lo..hi], &mut vp_out[lo..hi]);
+                    for m in 0..len {
+                        let vn = correct_v(v_r[m], an_r[m], a_r[m], ap_r[m], dt);
+                        v_r[m] = vn;
+                        xo_r[m] = predict_x(xn[m], vn, an_r[m], a_r[m], dt);
+                        vpo_r[m] = predict_v(vn, an_r[m], a_r[m], dt);
+                    }
+                    let [vx, vy, vz] = split_row(v_r, nx);
+                    *pw = f.row_power(j0 + r, [vx, vy, vz]);
                 }
             });
-        }
-        let (a, ap) = (self.a.flat(), self.a_prev.flat());
-        forces.accelerations_then(
-            &s.x,
-            &self.v_pred,
-            &mut self.a_next,
-            &mut s.v,
-            |j0, an, v| {
-                let o = j0 * s_row_len;
-                for m in 0..v.len() {
-                    v[m] +=
-                        (5.0 / 12.0 * an[m] + 2.0 / 3.0 * a[o + m] - 1.0 / 12.0 * ap[o + m]) * dt;
-                }
-            },
-        );
+        forces.put_scratch(scratch);
+        // x <- x(t+dt); x_next <- the prediction for t+2dt.
+        std::mem::swap(&mut s.x, &mut self.x_next);
+        std::mem::swap(&mut self.v_pred, &mut self.v_pred_next);
         // a_prev <- a, a <- a_next, a_next <- (old a_prev, now scratch).
         std::mem::swap(&mut self.a_prev, &mut self.a);
         std::mem::swap(&mut self.a, &mut self.a_next);
+        true
     }
 }

@@ -26,8 +26,18 @@ use super::state::{Field3, State};
 pub trait Integrator: Send + std::fmt::Debug {
     /// Which method this is.
     fn method(&self) -> Method;
-    /// Advance `state` by `dt` under `forces`.
-    fn step(&mut self, state: &mut State, forces: &mut ForceModel, dt: f64);
+    /// Advance `state` by `dt` under `forces`. A method that meets the new
+    /// velocities row by row anyway may fill `row_power` with
+    /// [`ForceModel::row_power`] of each row at the new state (normals at the
+    /// new positions) and return true; otherwise it returns false and the
+    /// caller computes them.
+    fn step(
+        &mut self,
+        state: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        row_power: &mut [[f64; 2]],
+    ) -> bool;
     /// Forget any history; the next step starts afresh from the state.
     fn reset(&mut self);
 }

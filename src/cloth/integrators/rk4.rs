@@ -68,7 +68,13 @@ impl Integrator for Rk4 {
 
     fn reset(&mut self) {}
 
-    fn step(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64) {
+    fn step(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        _row_power: &mut [[f64; 2]],
+    ) -> bool {
         let chunk = forces.split.elems;
         self.dx.fill_zero();
         self.dv.fill_zero();
@@ -89,5 +95,6 @@ impl Integrator for Rk4 {
                 v[m] += dt / 6.0 * (sdv[o + m] + acc[o + m]);
             }
         });
+        false
     }
 }

@@ -36,7 +36,13 @@ impl Integrator for SymplecticEuler {
 
     fn reset(&mut self) {}
 
-    fn step(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64) {
+    fn step(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        _row_power: &mut [[f64; 2]],
+    ) -> bool {
         forces.accelerations(&s.x, &s.v, &mut self.a);
         let a = self.a.flat();
         super::zip2_mut(forces.split.elems, &mut s.x, &mut s.v, |o, x, v| {
@@ -45,5 +51,6 @@ impl Integrator for SymplecticEuler {
                 x[m] += v[m] * dt;
             }
         });
+        false
     }
 }

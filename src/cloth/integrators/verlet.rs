@@ -46,7 +46,13 @@ impl Integrator for VelocityVerlet {
         self.started = false;
     }
 
-    fn step(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64) {
+    fn step(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        _row_power: &mut [[f64; 2]],
+    ) -> bool {
         if !self.started {
             forces.accelerations(&s.x, &s.v, &mut self.a);
             self.started = true;
@@ -81,5 +87,6 @@ impl Integrator for VelocityVerlet {
             },
         );
         std::mem::swap(&mut self.a, &mut self.a_next);
+        false
     }
 }
