@@ -30,7 +30,7 @@ impl Split {
                 elems: (3 * particles).max(1),
             };
         }
-        let tasks = threads;
+        let tasks = 4 * threads;
         let rows = ny.div_ceil(tasks).max(1);
         Split {
             rows,

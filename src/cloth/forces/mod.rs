@@ -107,7 +107,8 @@ impl ForceModel {
         for r in j0.saturating_sub(fs.halo)..j0 + rows {
             let at = (r % slots) * slot_len;
             if r < j0 {
-                springs::forward_row(r, x, damper, fs, &mut scratch[at..at + slot_len], None);
+                let reach = j0 - r;
+                springs::forward_row(r, x, damper, fs, &mut scratch[at..at + slot_len], None, reach);
                 continue;
             }
             let block = &mut out[(r - j0) * len..(r - j0 + 1) * len];
@@ -134,6 +135,7 @@ impl ForceModel {
                 fs,
                 &mut scratch[at..at + slot_len],
                 Some([&mut *ax, &mut *ay, &mut *az]),
+                0,
             );
             let ring = &*scratch;
             springs::gather_row(

@@ -66,7 +66,9 @@ fn columns(nx: usize, di: i64) -> (usize, usize) {
 
 /// Forces of the springs starting in row `r` into `slot` (zero where a
 /// spring does not exist), also added to the row's forces `near` if given.
-/// With `damper = Some((kd, v))` the spring dampers add.
+/// With `damper = Some((kd, v))` the spring dampers add. Only terms with
+/// `dj >= min_dj` are computed (a halo row before a block needs only the
+/// springs that reach into the block); the others are left as they were.
 pub fn forward_row(
     r: usize,
     x: &Field3,
@@ -74,10 +76,14 @@ pub fn forward_row(
     fs: &ForwardStencil,
     slot: &mut [f64],
     mut near: Option<[&mut [f64]; 3]>,
+    min_dj: usize,
 ) {
     let (nx, ny) = (x.nx(), x.ny());
     let [xs, ys, zs] = x.row(r);
     for (t, out) in fs.terms.iter().zip(slot.chunks_exact_mut(3 * nx)) {
+        if (t.dj as usize) < min_dj {
+            continue;
+        }
         let (ox, rest) = out.split_at_mut(nx);
         let (oy, oz) = rest.split_at_mut(nx);
         let rr = r + t.dj as usize;
@@ -130,7 +136,11 @@ pub fn forward_row(
 
 /// Hooke forces `K (l - L0) d / l` on the near ends of one contiguous run:
 /// stored in `out`, and added to `near` when given.
-#[inline]
+///
+/// Bound by the square root and the division. Compiled also for AVX-512
+/// and chosen at run time where the CPU has it (twice the lanes of AVX2);
+/// both are correctly rounded, so the bits do not depend on the choice.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
 fn hooke(
     k: f64,
     rest: f64,
