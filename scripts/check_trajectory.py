@@ -92,6 +92,13 @@ def main():
         particles = int(summary["particles"])
         frames = int(summary["frames"])
         pinned = args.pinned if args.pinned is not None else expected_pins(summary["spec"])
+        if args.pinned is None and summary.get("pinned") != pinned:
+            print(
+                f"trajectory check: FAILED: summary.json says {summary.get('pinned')} pinned, "
+                f"the spec describes {pinned}",
+                file=sys.stderr,
+            )
+            return 1
     except (ValueError, KeyError, TypeError) as e:
         print(f"trajectory check: FAILED: cannot read {summary_path}: {e!r}", file=sys.stderr)
         return 2

@@ -38,6 +38,7 @@ pub struct RunSummary {
     /// s.
     pub wall_time: f64,
     pub particles: usize,
+    pub pinned: usize,
     pub springs: usize,
     pub frames: u64,
     pub threads: usize,
@@ -128,6 +129,7 @@ pub fn run(spec: &ClothSpec, params: Params, opts: &RunOptions) -> anyhow::Resul
         simulated_time: sim.time(),
         wall_time,
         particles: sim.mesh().particles(),
+        pinned: sim.params().pins.len(),
         springs: sim.mesh().springs.len(),
         frames,
         threads: sim.threads(),

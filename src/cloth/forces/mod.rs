@@ -108,7 +108,15 @@ impl ForceModel {
             let at = (r % slots) * slot_len;
             if r < j0 {
                 let reach = j0 - r;
-                springs::forward_row(r, x, damper, fs, &mut scratch[at..at + slot_len], None, reach);
+                springs::forward_row(
+                    r,
+                    x,
+                    damper,
+                    fs,
+                    &mut scratch[at..at + slot_len],
+                    None,
+                    reach,
+                );
                 continue;
             }
             let block = &mut out[(r - j0) * len..(r - j0 + 1) * len];
