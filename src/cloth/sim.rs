@@ -7,6 +7,7 @@
 //! one or many threads give bit-identical results.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
@@ -41,6 +42,34 @@ pub struct Ledger {
     pub wind_work: f64,
     /// Powers at the last step: drag, damper, wind (W), for the trapezoid rule.
     power: [f64; 3],
+}
+
+/// Sets the flag when dropped, also when unwinding.
+struct SetOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for SetOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
+    }
+}
+
+/// Run the pool's pending work on this worker until `done`, spinning (then
+/// yielding the CPU after a while) when there is none.
+fn keep_busy(done: &AtomicBool) {
+    let mut idle = 0u32;
+    while !done.load(Ordering::Acquire) {
+        match rayon::yield_now() {
+            Some(rayon::Yield::Executed) => idle = 0,
+            _ => {
+                idle = idle.saturating_add(1);
+                if idle < 20_000 {
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+        }
+    }
 }
 
 /// One cloth being simulated.
@@ -144,14 +173,35 @@ impl Simulation {
     }
 
     /// Run `steps` steps, stopping early at a divergence.
+    ///
+    /// With more than one thread, the other workers stay awake for the whole
+    /// call, taking their share of each pass as soon as it is offered
+    /// (`keep_busy`): a step takes about a millisecond, and a worker that
+    /// fell asleep between passes costs a wake-up of a sizeable part of that.
     pub fn advance(&mut self, steps: u64) -> Result<(), SimError> {
         let pool = Arc::clone(&self.pool);
+        let threads = self.threads;
         pool.install(|| {
-            for _ in 0..steps {
-                self.step()?;
+            if threads <= 1 {
+                return self.run_steps(steps);
             }
-            Ok(())
+            let done = AtomicBool::new(false);
+            let (result, ()) = rayon::join(
+                || {
+                    let _finished = SetOnDrop(&done);
+                    self.run_steps(steps)
+                },
+                || keep_busy(&done),
+            );
+            result
         })
+    }
+
+    fn run_steps(&mut self, steps: u64) -> Result<(), SimError> {
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
     }
 
     /// One time step.

@@ -98,65 +98,85 @@ impl ForceModel {
         scratch: &mut [f64],
         out: &mut [f64],
     ) {
-        let (nx, len) = (x.nx(), x.row_len());
-        let rows = out.len() / len;
+        let len = x.row_len();
+        self.begin_block(j0, x, Some(v), scratch);
+        for (k, block) in out.chunks_exact_mut(len).enumerate() {
+            let r = j0 + k;
+            self.accel_row(r, x, Some(v), v.row(r), scratch, split_row_mut(block, x.nx()));
+        }
+    }
+
+    /// The damper and the velocities it reads, when the dampers are on.
+    fn damper_with<'v>(&self, v: Option<&'v Field3>) -> Option<(f64, &'v Field3)> {
+        if self.damper > 0.0 {
+            let v = v.expect("spring dampers need every particle's velocity");
+            Some((self.damper, v))
+        } else {
+            None
+        }
+    }
+
+    /// Start a block of rows at `j0`: the springs from the rows before it
+    /// that reach into it, into `scratch`. Then call [`Self::accel_row`]
+    /// for rows `j0, j0 + 1, ...` in order.
+    pub fn begin_block(&self, j0: usize, x: &Field3, v: Option<&Field3>, scratch: &mut [f64]) {
         let fs = &self.forward;
         let (slots, slot_len) = (fs.slots(), fs.slot_len());
-        let damper = (self.damper > 0.0).then_some((self.damper, v));
-        let g = [self.gravity.x, self.gravity.y, self.gravity.z];
-        for r in j0.saturating_sub(fs.halo)..j0 + rows {
+        let damper = self.damper_with(v);
+        for r in j0.saturating_sub(fs.halo)..j0 {
             let at = (r % slots) * slot_len;
-            if r < j0 {
-                let reach = j0 - r;
-                springs::forward_row(
-                    r,
-                    x,
-                    damper,
-                    fs,
-                    &mut scratch[at..at + slot_len],
-                    None,
-                    reach,
-                );
-                continue;
-            }
-            let block = &mut out[(r - j0) * len..(r - j0 + 1) * len];
-            let [ax, ay, az] = split_row_mut(block, nx);
-            gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
-            let vr = v.row(r);
-            if self.damping > 0.0 {
-                drag::add_row(self.damping, vr, [&mut *ax, &mut *ay, &mut *az]);
-            }
-            if self.has_wind() {
-                let n = self.normals.row(r);
-                wind::add_row(
-                    self.viscosity,
-                    self.wind,
-                    n,
-                    vr,
-                    [&mut *ax, &mut *ay, &mut *az],
-                );
-            }
-            springs::forward_row(
-                r,
-                x,
-                damper,
-                fs,
-                &mut scratch[at..at + slot_len],
-                Some([&mut *ax, &mut *ay, &mut *az]),
-                0,
-            );
-            let ring = &*scratch;
-            springs::gather_row(
-                r,
-                fs,
-                |row| &ring[(row % slots) * slot_len..(row % slots + 1) * slot_len],
-                [&mut *ax, &mut *ay, &mut *az],
-            );
-            let inv = &self.inv_mass[r * nx..(r + 1) * nx];
-            for c in [ax, ay, az] {
-                for (ac, w) in c.iter_mut().zip(inv) {
-                    *ac *= w;
-                }
+            springs::forward_row(r, x, damper, fs, &mut scratch[at..at + slot_len], None, j0 - r);
+        }
+    }
+
+    /// Acceleration of row `r` into `a`, the drag and wind acting on the
+    /// row's velocities `v_row`; `v` (all velocities) is read only by the
+    /// spring dampers and may be `None` without them. Rows of a block go in
+    /// order after [`Self::begin_block`], with the same `scratch`.
+    pub fn accel_row(
+        &self,
+        r: usize,
+        x: &Field3,
+        v: Option<&Field3>,
+        v_row: [&[f64]; 3],
+        scratch: &mut [f64],
+        a: [&mut [f64]; 3],
+    ) {
+        let nx = x.nx();
+        let fs = &self.forward;
+        let (slots, slot_len) = (fs.slots(), fs.slot_len());
+        let damper = self.damper_with(v);
+        let g = [self.gravity.x, self.gravity.y, self.gravity.z];
+        let at = (r % slots) * slot_len;
+        let [ax, ay, az] = a;
+        gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
+        if self.damping > 0.0 {
+            drag::add_row(self.damping, v_row, [&mut *ax, &mut *ay, &mut *az]);
+        }
+        if self.has_wind() {
+            let n = self.normals.row(r);
+            wind::add_row(self.viscosity, self.wind, n, v_row, [&mut *ax, &mut *ay, &mut *az]);
+        }
+        springs::forward_row(
+            r,
+            x,
+            damper,
+            fs,
+            &mut scratch[at..at + slot_len],
+            Some([&mut *ax, &mut *ay, &mut *az]),
+            0,
+        );
+        let ring = &*scratch;
+        springs::gather_row(
+            r,
+            fs,
+            |row| &ring[(row % slots) * slot_len..(row % slots + 1) * slot_len],
+            [&mut *ax, &mut *ay, &mut *az],
+        );
+        let inv = &self.inv_mass[r * nx..(r + 1) * nx];
+        for c in [ax, ay, az] {
+            for (ac, w) in c.iter_mut().zip(inv) {
+                *ac *= w;
             }
         }
     }

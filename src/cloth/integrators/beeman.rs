@@ -37,7 +37,7 @@ use rayon::prelude::*;
 use super::{Integrator, zip2_mut};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::spec::Method;
-use crate::cloth::state::{Field3, State, split_row};
+use crate::cloth::state::{Field3, State, split_row, split_row_mut};
 
 /// Beeman state: accelerations now and one step back, the prediction of
 /// the coming step, scratch.
@@ -52,6 +52,9 @@ pub struct Beeman {
     /// writes the following prediction into.
     v_pred: Field3,
     v_pred_next: Field3,
+    /// Per block: one row of predicted velocities and one of new
+    /// accelerations (the pass without spring dampers).
+    rows: Vec<f64>,
     started: bool,
 }
 
@@ -65,6 +68,7 @@ impl Beeman {
             x_next: z.clone(),
             v_pred: z.clone(),
             v_pred_next: z,
+            rows: Vec::new(),
             started: false,
         }
     }
@@ -82,6 +86,8 @@ impl Beeman {
             }
         });
         forces.accelerations(&self.x_next, &self.v_pred, &mut self.a_prev);
+        let blocks = s.x.ny().div_ceil(forces.split.rows);
+        self.rows.resize(blocks * 2 * s.x.row_len(), 0.0);
         let (a, ap) = (self.a.flat(), self.a_prev.flat());
         zip2_mut(chunk, &mut self.x_next, &mut self.v_pred, |o, xn, vp| {
             for m in 0..xn.len() {
@@ -94,43 +100,69 @@ impl Beeman {
     }
 }
 
-/// `x + v dt + (2/3) a dt² - (1/6) a(t-dt) dt²`
-#[inline]
-fn predict_x(x: f64, v: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
-    x + (v * dt + (2.0 / 3.0 * a - 1.0 / 6.0 * a_prev) * (dt * dt))
-}
-
-/// `v + (3/2) a dt - (1/2) a(t-dt) dt`
-#[inline]
-fn predict_v(v: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
-    v + (1.5 * a - 0.5 * a_prev) * dt
-}
-
-/// `v + (5/12) a(t+dt) dt + (2/3) a dt - (1/12) a(t-dt) dt`
-#[inline]
-fn correct_v(v: f64, a_next: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
-    v + (5.0 / 12.0 * a_next + 2.0 / 3.0 * a - 1.0 / 12.0 * a_prev) * dt
-}
-
-impl Integrator for Beeman {
-    fn method(&self) -> Method {
-        Method::Beeman
+impl Beeman {
+    /// One step without spring dampers. The forces need only each row's own
+    /// predicted velocity, so it is formed row by row in `rows` and never
+    /// stored; the new acceleration goes, row by row, over `a(t-dt)` once
+    /// that is read. Same arithmetic as [`Self::pass_with_dampers`].
+    fn pass(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64, row_power: &mut [[f64; 2]]) {
+        forces.prepare(&self.x_next);
+        let mut scratch = forces.take_scratch();
+        let f = &*forces;
+        let (nx, len, rows) = (s.x.nx(), s.x.row_len(), f.split.rows);
+        let block = rows * len;
+        let x_new = &self.x_next;
+        let a = self.a.flat();
+        s.v.flat_mut()
+            .par_chunks_mut(block)
+            .zip(s.x.flat_mut().par_chunks_mut(block))
+            .zip(self.a_prev.flat_mut().par_chunks_mut(block))
+            .zip(row_power.par_chunks_mut(rows))
+            .zip(scratch.par_chunks_mut(f.block_scratch_len()))
+            .zip(self.rows.par_chunks_mut(2 * len))
+            .enumerate()
+            .for_each(|(b, (((((v, x_out), ap), power), ring), tmp))| {
+                let j0 = b * rows;
+                f.begin_block(j0, x_new, None, ring);
+                let (vp_row, an_row) = tmp.split_at_mut(len);
+                for (k, pw) in power.iter_mut().enumerate() {
+                    let r = j0 + k;
+                    let (lo, hi) = (k * len, (k + 1) * len);
+                    let o = j0 * len + lo;
+                    let a_r = &a[o..o + len];
+                    let xn = &x_new.flat()[o..o + len];
+                    let (v_r, ap_r, xo_r) = (&mut v[lo..hi], &mut ap[lo..hi], &mut x_out[lo..hi]);
+                    for m in 0..len {
+                        vp_row[m] = predict_v(v_r[m], a_r[m], ap_r[m], dt);
+                    }
+                    f.accel_row(r, x_new, None, split_row(vp_row, nx), ring, split_row_mut(an_row, nx));
+                    for m in 0..len {
+                        let an = an_row[m];
+                        let vn = correct_v(v_r[m], an, a_r[m], ap_r[m], dt);
+                        v_r[m] = vn;
+                        xo_r[m] = predict_x(xn[m], vn, an, a_r[m], dt);
+                        ap_r[m] = an;
+                    }
+                    *pw = f.row_power(r, split_row(v_r, nx));
+                }
+            });
+        forces.put_scratch(scratch);
+        // x <- x(t+dt); x_next <- the prediction for t+2dt.
+        std::mem::swap(&mut s.x, &mut self.x_next);
+        // a_prev's storage now holds a(t+dt): a <- it, a_prev <- the old a.
+        std::mem::swap(&mut self.a, &mut self.a_prev);
     }
 
-    fn reset(&mut self) {
-        self.started = false;
-    }
-
-    fn step(
+    /// One step with spring dampers, which read the predicted velocities of
+    /// neighbouring rows: those are stored (`v_pred`), and the pass writes
+    /// the next step's into `v_pred_next`.
+    fn pass_with_dampers(
         &mut self,
         s: &mut State,
         forces: &mut ForceModel,
         dt: f64,
         row_power: &mut [[f64; 2]],
-    ) -> bool {
-        if !self.started {
-            self.bootstrap(s, forces, dt);
-        }
+    ) {
         forces.prepare(&self.x_next);
         let mut scratch = forces.take_scratch();
         let f = &*forces;
@@ -176,6 +208,51 @@ impl Integrator for Beeman {
         // a_prev <- a, a <- a_next, a_next <- (old a_prev, now scratch).
         std::mem::swap(&mut self.a_prev, &mut self.a);
         std::mem::swap(&mut self.a, &mut self.a_next);
+    }
+}
+
+/// `x + v dt + (2/3) a dt² - (1/6) a(t-dt) dt²`
+#[inline]
+fn predict_x(x: f64, v: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
+    x + (v * dt + (2.0 / 3.0 * a - 1.0 / 6.0 * a_prev) * (dt * dt))
+}
+
+/// `v + (3/2) a dt - (1/2) a(t-dt) dt`
+#[inline]
+fn predict_v(v: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
+    v + (1.5 * a - 0.5 * a_prev) * dt
+}
+
+/// `v + (5/12) a(t+dt) dt + (2/3) a dt - (1/12) a(t-dt) dt`
+#[inline]
+fn correct_v(v: f64, a_next: f64, a: f64, a_prev: f64, dt: f64) -> f64 {
+    v + (5.0 / 12.0 * a_next + 2.0 / 3.0 * a - 1.0 / 12.0 * a_prev) * dt
+}
+
+impl Integrator for Beeman {
+    fn method(&self) -> Method {
+        Method::Beeman
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+    }
+
+    fn step(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        row_power: &mut [[f64; 2]],
+    ) -> bool {
+        if !self.started {
+            self.bootstrap(s, forces, dt);
+        }
+        if forces.damper > 0.0 {
+            self.pass_with_dampers(s, forces, dt, row_power);
+        } else {
+            self.pass(s, forces, dt, row_power);
+        }
         true
     }
 }
