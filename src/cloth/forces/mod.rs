@@ -102,7 +102,14 @@ impl ForceModel {
         self.begin_block(j0, x, Some(v), scratch);
         for (k, block) in out.chunks_exact_mut(len).enumerate() {
             let r = j0 + k;
-            self.accel_row(r, x, Some(v), v.row(r), scratch, split_row_mut(block, x.nx()));
+            self.accel_row(
+                r,
+                x,
+                Some(v),
+                v.row(r),
+                scratch,
+                split_row_mut(block, x.nx()),
+            );
         }
     }
 
@@ -116,17 +123,10 @@ impl ForceModel {
         }
     }
 
-    /// Start a block of rows at `j0`: the springs from the rows before it
-    /// that reach into it, into `scratch`. Then call [`Self::accel_row`]
-    /// for rows `j0, j0 + 1, ...` in order.
+    /// Start a block of rows at `j0` (see `springs`). Then call
+    /// [`Self::accel_row`] for rows `j0, j0 + 1, ...` in order.
     pub fn begin_block(&self, j0: usize, x: &Field3, v: Option<&Field3>, scratch: &mut [f64]) {
-        let fs = &self.forward;
-        let (slots, slot_len) = (fs.slots(), fs.slot_len());
-        let damper = self.damper_with(v);
-        for r in j0.saturating_sub(fs.halo)..j0 {
-            let at = (r % slots) * slot_len;
-            springs::forward_row(r, x, damper, fs, &mut scratch[at..at + slot_len], None, j0 - r);
-        }
+        springs::begin_block(j0, x, self.damper_with(v), &self.forward, scratch);
     }
 
     /// Acceleration of row `r` into `a`, the drag and wind acting on the
@@ -144,39 +144,31 @@ impl ForceModel {
     ) {
         let nx = x.nx();
         let fs = &self.forward;
-        let (slots, slot_len) = (fs.slots(), fs.slot_len());
-        let damper = self.damper_with(v);
-        let g = [self.gravity.x, self.gravity.y, self.gravity.z];
-        let at = (r % slots) * slot_len;
+        springs::open_row(fs, r + fs.halo, scratch);
+        springs::row_springs(r, x, self.damper_with(v), fs, scratch, true, 0);
         let [ax, ay, az] = a;
+        let g = [self.gravity.x, self.gravity.y, self.gravity.z];
         gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
         if self.damping > 0.0 {
             drag::add_row(self.damping, v_row, [&mut *ax, &mut *ay, &mut *az]);
         }
         if self.has_wind() {
             let n = self.normals.row(r);
-            wind::add_row(self.viscosity, self.wind, n, v_row, [&mut *ax, &mut *ay, &mut *az]);
+            wind::add_row(
+                self.viscosity,
+                self.wind,
+                n,
+                v_row,
+                [&mut *ax, &mut *ay, &mut *az],
+            );
         }
-        springs::forward_row(
-            r,
-            x,
-            damper,
-            fs,
-            &mut scratch[at..at + slot_len],
-            Some([&mut *ax, &mut *ay, &mut *az]),
-            0,
-        );
-        let ring = &*scratch;
-        springs::gather_row(
-            r,
-            fs,
-            |row| &ring[(row % slots) * slot_len..(row % slots + 1) * slot_len],
-            [&mut *ax, &mut *ay, &mut *az],
-        );
         let inv = &self.inv_mass[r * nx..(r + 1) * nx];
-        for c in [ax, ay, az] {
-            for (ac, w) in c.iter_mut().zip(inv) {
-                *ac *= w;
+        for (c, s) in [ax, ay, az]
+            .into_iter()
+            .zip(springs::accumulated(fs, r, scratch))
+        {
+            for ((ac, f), w) in c.iter_mut().zip(s).zip(inv) {
+                *ac = (*ac + f) * w;
             }
         }
     }

@@ -105,7 +105,13 @@ impl Beeman {
     /// predicted velocity, so it is formed row by row in `rows` and never
     /// stored; the new acceleration goes, row by row, over `a(t-dt)` once
     /// that is read. Same arithmetic as [`Self::pass_with_dampers`].
-    fn pass(&mut self, s: &mut State, forces: &mut ForceModel, dt: f64, row_power: &mut [[f64; 2]]) {
+    fn pass(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        row_power: &mut [[f64; 2]],
+    ) {
         forces.prepare(&self.x_next);
         let mut scratch = forces.take_scratch();
         let f = &*forces;
@@ -135,7 +141,14 @@ impl Beeman {
                     for m in 0..len {
                         vp_row[m] = predict_v(v_r[m], a_r[m], ap_r[m], dt);
                     }
-                    f.accel_row(r, x_new, None, split_row(vp_row, nx), ring, split_row_mut(an_row, nx));
+                    f.accel_row(
+                        r,
+                        x_new,
+                        None,
+                        split_row(vp_row, nx),
+                        ring,
+                        split_row_mut(an_row, nx),
+                    );
                     for m in 0..len {
                         let an = an_row[m];
                         let vn = correct_v(v_r[m], an, a_r[m], ap_r[m], dt);
