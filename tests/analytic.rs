@@ -89,6 +89,7 @@ fn halving_dt_divides_the_error_by_two_to_the_order() {
         let coarse = error_at_two_and_a_quarter_periods(method, n);
         let fine = error_at_two_and_a_quarter_periods(method, 2 * n);
         let ratio = coarse / fine;
+        eprintln!("oscillator {method:?}: {coarse:e} -> {fine:e}, ratio {ratio:.3}");
         assert!(
             (ratio - expected).abs() < band,
             "{method:?}: error {coarse:e} -> {fine:e}, ratio {ratio} (expected about {expected})"
@@ -135,6 +136,7 @@ fn a_damped_free_fall_follows_the_closed_form_at_each_methods_order() {
             "{method:?}: relative error {coarse:e} at dt = {dt}"
         );
         let ratio = coarse / fine;
+        eprintln!("free fall {method:?}: {coarse:e} -> {fine:e}, ratio {ratio:.3}");
         assert!(
             (ratio / expected_ratio - 1.0).abs() < 0.15,
             "{method:?}: error ratio {ratio} on halving dt, expected about {expected_ratio}"
@@ -159,6 +161,7 @@ fn without_damping_beeman_keeps_the_total_energy_to_one_part_in_a_million() {
     }
     assert!(scale > 1.0, "the cloth fell (|E_grav| up to {scale} J)");
     let drift = worst / scale;
+    eprintln!("undamped drift {drift:e} of {scale} J");
     assert!(
         drift < 1e-6,
         "energy drift {drift:e} of {scale} J over 1e5 steps"
@@ -196,6 +199,7 @@ fn with_damping_and_wind_the_energy_books_balance() {
         }
         let o = sim.observe();
         assert!(o.wind_work.abs() > 0.1 && o.dissipated_drag > 0.1 && o.dissipated_damper > 0.0);
+        eprintln!("balance {method:?}: {:e}", worst / scale);
         assert!(
             worst / scale < 1e-4,
             "{method:?}: imbalance {worst:e} J of {scale} J"
