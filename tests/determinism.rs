@@ -17,10 +17,14 @@ fn bits(sim: &telar::cloth::Simulation) -> Vec<u64> {
 
 /// Large enough (80 x 60 = 4800 particles) for the parallel passes to split.
 fn spec(method: Method) -> telar::cloth::ClothSpec {
+    spec_with_damper(method, 0.3)
+}
+
+fn spec_with_damper(method: Method, damper: f64) -> telar::cloth::ClothSpec {
     let mut s = blank(80, 60, Orientation::Vertical);
     s.springs.topology = 12;
     s.springs.stiffness = 5000.0;
-    s.springs.damper = 0.3;
+    s.springs.damper = damper;
     s.gravity = [0.0, -9.8, 0.0];
     s.damping = 0.2;
     s.pins.preset = PinPreset::TopCorners;
@@ -49,6 +53,17 @@ fn one_and_two_threads_give_bit_identical_states_for_every_integrator() {
         assert_eq!(bits(&one), bits(&two), "{method:?}");
         assert_eq!(one.observe(), two.observe(), "{method:?}");
     }
+}
+
+#[test]
+fn beeman_without_spring_dampers_is_bit_identical_on_one_and_two_threads() {
+    // Without dampers Beeman takes its other pass (predicted velocities per row).
+    let s = spec_with_damper(Method::Beeman, 0.0);
+    let mut one = sim(&s, 1);
+    let mut two = sim(&s, 2);
+    one.advance(40).expect("stable");
+    two.advance(40).expect("stable");
+    assert_eq!(bits(&one), bits(&two));
 }
 
 #[test]

@@ -14,7 +14,7 @@ pub mod wind;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::mesh::{Mesh, StencilTerm};
+use super::mesh::Mesh;
 use super::par::Split;
 use super::params::Params;
 use super::state::{Field3, split_row_mut};
@@ -36,14 +36,13 @@ pub struct ForceModel {
     pub viscosity: f64,
     /// Current fluid velocity, m/s (moved by gusts).
     pub wind: Vector3<f64>,
-    pub stencil: Vec<StencilTerm>,
     pub triangles: Vec<[u32; 3]>,
     /// Unit normals at the positions of the last [`ForceModel::prepare`].
     pub normals: Field3,
     pub split: Split,
     /// The springs as evaluated: once each, from their forward end.
     pub forward: springs::ForwardStencil,
-    /// One ring of spring rows per block of rows.
+    /// One accumulator ring (see `springs`) per block of rows.
     scratch: Vec<f64>,
 }
 
@@ -66,7 +65,6 @@ impl ForceModel {
             damper: p.damper,
             viscosity: p.viscosity,
             wind: p.wind_velocity,
-            stencil: mesh.stencil.clone(),
             triangles: mesh.triangles.clone(),
             normals: Field3::zeros(mesh.nx, mesh.ny),
             split,
@@ -88,7 +86,7 @@ impl ForceModel {
     }
 
     /// Accelerations of rows `j0..j0 + rows` at `(x, v)` into `out` (those
-    /// rows' blocks), using `scratch` (one worker's ring of spring rows).
+    /// rows' blocks), using `scratch` (one block's accumulator ring).
     /// Call [`Self::prepare`] with the same `x` first.
     pub fn accel_block(
         &self,
