@@ -162,7 +162,7 @@ fn record(
         o.time,
         sim.state(),
         observer.strain_energy(),
-        &sim.mesh().pinned,
+        sim.pinned(),
     )
     .with_context(|| ctx(out, "trajectory.xyz"))?;
     csv.write_row(&o.values())

@@ -43,7 +43,7 @@ pub struct Observables {
     pub max_strain: f64,
     /// Sum of spring forces on free particles.
     pub force_internal: [f64; 3],
-    /// Sum of gravity, drag and wind on free particles.
+    /// Sum of gravity, drag, wind and drag handles on free particles.
     pub force_external: [f64; 3],
     /// internal + external: `sum m a` over free particles.
     pub force_net: [f64; 3],
@@ -183,7 +183,11 @@ impl Observer {
             if f.has_wind() {
                 ext += wind::force_at(f.viscosity, f.wind, self.normals.get(p), vp);
             }
-            if mesh.pinned[p] {
+            if let Ok(n) = f.handles.binary_search_by_key(&p, |h| h.particle) {
+                let h = &f.handles[n];
+                ext += (h.target - x.get(p)) * h.k - vp * h.c;
+            }
+            if sim.pinned()[p] {
                 reaction -= self.internal[p] + ext;
             } else {
                 kinetic += 0.5 * f.mass * vp.norm_squared();

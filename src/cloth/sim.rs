@@ -87,6 +87,10 @@ pub struct Simulation {
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
     power_dirty: bool,
+    /// Per particle: held fixed now (starts as the spec's pins).
+    pinned: Vec<bool>,
+    /// Whether the gust walk moves the wind.
+    gusts_on: bool,
 }
 
 impl Simulation {
@@ -118,6 +122,7 @@ impl Simulation {
         let integrator = new_integrator(params.method, mesh.nx, mesh.ny);
         let gusts = params.gusts.map(|g| GustWalk::new(g, params.seed));
         let row_sums = vec![[0.0; 2]; mesh.ny];
+        let pinned = mesh.pinned.clone();
         Simulation {
             params,
             mesh,
@@ -131,6 +136,8 @@ impl Simulation {
             pool,
             threads: used,
             power_dirty: true,
+            pinned,
+            gusts_on: true,
         }
     }
 
@@ -172,6 +179,89 @@ impl Simulation {
         &mut self.state
     }
 
+    /// Which particles are held fixed now.
+    pub fn pinned(&self) -> &[bool] {
+        &self.pinned
+    }
+
+    /// Pin (hold still where it is) or unpin particle `p`. Pinning stops it.
+    pub fn set_pinned(&mut self, p: usize, pinned: bool) {
+        if self.pinned[p] == pinned {
+            return;
+        }
+        self.pinned[p] = pinned;
+        self.forces.inv_mass[p] = if pinned { 0.0 } else { 1.0 / self.params.mass };
+        if pinned {
+            let v = &mut self.state_mut().v;
+            v.set(p, nalgebra::Vector3::zeros());
+        } else {
+            self.state_mut();
+        }
+    }
+
+    /// Change the wind: any of its velocity (m/s), viscosity (kg/s), and
+    /// whether gusts move it.
+    pub fn set_wind(
+        &mut self,
+        velocity: Option<nalgebra::Vector3<f64>>,
+        viscosity: Option<f64>,
+        gusts_on: Option<bool>,
+    ) {
+        if let Some(u) = velocity {
+            self.forces.wind = u;
+        }
+        if let Some(k) = viscosity {
+            self.forces.viscosity = k;
+        }
+        if let Some(on) = gusts_on {
+            self.gusts_on = on;
+        }
+        // The energy books' power depends on the wind.
+        self.power_dirty = true;
+    }
+
+    /// Whether the gusts move the wind now.
+    pub fn gusts_on(&self) -> bool {
+        self.gusts_on && self.gusts.is_some()
+    }
+
+    /// Drag particle `p` toward `target` (m) with a critically damped
+    /// spring, as stiff as the structural springs but at most what the step
+    /// allows (`omega dt <= 0.5`). Dragging a pinned particle does nothing
+    /// until it is unpinned. Work done by the handle is outside the energy
+    /// books.
+    pub fn drag(&mut self, p: usize, target: nalgebra::Vector3<f64>) {
+        let m = self.params.mass;
+        let k = self
+            .params
+            .stiffness
+            .structural
+            .min(m * (0.5 / self.params.dt).powi(2));
+        let handle = super::forces::Handle {
+            particle: p,
+            target,
+            k,
+            c: 2.0 * (k * m).sqrt(),
+        };
+        let hs = &mut self.forces.handles;
+        match hs.binary_search_by_key(&p, |h| h.particle) {
+            Ok(n) => hs[n] = handle,
+            Err(n) => hs.insert(n, handle),
+        }
+    }
+
+    /// Let go of particle `p`; true if it was being dragged.
+    pub fn release(&mut self, p: usize) -> bool {
+        let hs = &mut self.forces.handles;
+        match hs.binary_search_by_key(&p, |h| h.particle) {
+            Ok(n) => {
+                hs.remove(n);
+                true
+            }
+            Err(_) => false,
+        }
+    }
+
     /// Run `steps` steps, stopping early at a divergence.
     ///
     /// With more than one thread, the other workers stay awake for the whole
@@ -210,7 +300,7 @@ impl Simulation {
             self.ledger.power = self.power()?;
             self.power_dirty = false;
         }
-        if let Some(g) = &mut self.gusts {
+        if let (Some(g), true) = (&mut self.gusts, self.gusts_on) {
             g.before_step(self.step, &mut self.forces.wind);
         }
         let filled = self.integrator.step(

@@ -44,6 +44,21 @@ pub struct ForceModel {
     pub forward: springs::ForwardStencil,
     /// One accumulator ring (see `springs`) per block of rows.
     scratch: Vec<f64>,
+    /// Particles being dragged toward a target, sorted by particle.
+    pub handles: Vec<Handle>,
+}
+
+/// A drag handle: a critically damped spring from a particle to a target
+/// point, `F = k (target - x) - c v` with `c = 2 sqrt(k m)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Handle {
+    pub particle: usize,
+    /// m.
+    pub target: Vector3<f64>,
+    /// N/m.
+    pub k: f64,
+    /// kg/s.
+    pub c: f64,
 }
 
 impl ForceModel {
@@ -70,6 +85,7 @@ impl ForceModel {
             split,
             forward,
             scratch,
+            handles: Vec::new(),
         }
     }
 
@@ -159,6 +175,15 @@ impl ForceModel {
                 v_row,
                 [&mut *ax, &mut *ay, &mut *az],
             );
+        }
+        if !self.handles.is_empty() {
+            let [xr, yr, zr] = x.row(r);
+            for h in self.handles.iter().filter(|h| h.particle / nx == r) {
+                let i = h.particle % nx;
+                ax[i] += h.k * (h.target.x - xr[i]) - h.c * v_row[0][i];
+                ay[i] += h.k * (h.target.y - yr[i]) - h.c * v_row[1][i];
+                az[i] += h.k * (h.target.z - zr[i]) - h.c * v_row[2][i];
+            }
         }
         let inv = &self.inv_mass[r * nx..(r + 1) * nx];
         for (c, s) in [ax, ay, az]
