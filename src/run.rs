@@ -1,5 +1,6 @@
 //! A batch run: step a spec to its end, writing `trajectory.xyz`,
-//! `series.csv` and `summary.json` into an output folder.
+//! `series.csv` and `summary.json` into an output folder. [`Recorder`] is
+//! the writing half, shared with recorded server sessions.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -24,6 +25,8 @@ pub enum RunStatus {
     AtRest,
     /// A value became non-finite or a spring ran away.
     Diverged,
+    /// Stopped from outside (a deleted session, a server shutting down).
+    Interrupted,
 }
 
 /// What `summary.json` holds.
@@ -32,6 +35,7 @@ pub struct RunSummary {
     /// The spec as parsed (defaults filled in).
     pub spec: ClothSpec,
     pub status: RunStatus,
+    /// Steps taken (the last step, for an interrupted run).
     pub steps: u64,
     /// s.
     pub simulated_time: f64,
@@ -64,110 +68,147 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
+/// The three files of a recorded run, written as the run goes.
+#[derive(Debug)]
+pub struct Recorder {
+    out: PathBuf,
+    observer: Observer,
+    rest: RestDetector,
+    xyz: XyzWriter,
+    csv: CsvWriter,
+    started: Instant,
+    last: Option<Observables>,
+}
+
+impl Recorder {
+    /// Create the folder and the files for `sim`.
+    pub fn create(out: &Path, sim: &Simulation) -> anyhow::Result<Self> {
+        fs::create_dir_all(out)
+            .with_context(|| format!("cannot create output folder {}", out.display()))?;
+        let p = sim.params();
+        Ok(Self {
+            out: out.to_path_buf(),
+            observer: Observer::new(sim.mesh()),
+            rest: RestDetector::new(p.rest, p.particles()),
+            xyz: XyzWriter::create(&out.join("trajectory.xyz"))
+                .with_context(|| ctx(out, "trajectory.xyz"))?,
+            csv: CsvWriter::create(&out.join("series.csv"), &Observables::columns())
+                .with_context(|| ctx(out, "series.csv"))?,
+            started: Instant::now(),
+            last: None,
+        })
+    }
+
+    /// Record the current state: one XYZ frame, one CSV row. Returns the
+    /// observables and whether the cloth is at rest.
+    pub fn record(&mut self, sim: &Simulation) -> anyhow::Result<(Observables, bool)> {
+        let o = self.observer.observe(sim);
+        self.xyz
+            .write_frame(o.step, o.time, sim.state(), self.observer.strain_energy(), sim.pinned())
+            .with_context(|| ctx(&self.out, "trajectory.xyz"))?;
+        self.csv
+            .write_row(&o.values())
+            .with_context(|| ctx(&self.out, "series.csv"))?;
+        self.last = Some(o);
+        Ok((o, self.rest.push(&o)))
+    }
+
+    /// Per-particle elastic energy of the last record.
+    pub fn strain_energy(&self) -> &[f64] {
+        self.observer.strain_energy()
+    }
+
+    /// Close the files and write `summary.json` (atomically).
+    pub fn finish(
+        mut self,
+        spec: &ClothSpec,
+        sim: &Simulation,
+        status: RunStatus,
+        error: Option<String>,
+    ) -> anyhow::Result<RunSummary> {
+        let wall_time = self.started.elapsed().as_secs_f64();
+        let last = match (status, self.last) {
+            (RunStatus::Finished | RunStatus::AtRest, Some(o)) => o,
+            _ => self.observer.observe(sim),
+        };
+        let frames = self.xyz.frames();
+        self.xyz
+            .finish()
+            .with_context(|| ctx(&self.out, "trajectory.xyz"))?;
+        self.csv
+            .finish()
+            .with_context(|| ctx(&self.out, "series.csv"))?;
+        let p = sim.params();
+        let summary = RunSummary {
+            spec: spec.clone(),
+            status,
+            steps: sim.step_index(),
+            simulated_time: sim.time(),
+            wall_time,
+            particles: sim.mesh().particles(),
+            pinned: sim.pinned().iter().filter(|&&b| b).count(),
+            springs: sim.mesh().springs.len(),
+            frames,
+            threads: sim.threads(),
+            dt_max: stable_dt(
+                p.method,
+                p.nx,
+                p.ny,
+                p.topology,
+                p.stiffness,
+                p.damper,
+                p.damping + p.viscosity,
+                p.mass,
+            )
+            .dt_max,
+            time_to_rest: self.rest.rest_time(),
+            final_observables: last,
+            error,
+            particle_steps_per_second: sim.step_index() as f64 * sim.mesh().particles() as f64
+                / wall_time.max(1e-9),
+        };
+        let json = serde_json::to_vec_pretty(&summary).context("cannot encode summary.json")?;
+        write_atomic(&self.out.join("summary.json"), &json)
+            .with_context(|| ctx(&self.out, "summary.json"))?;
+        Ok(summary)
+    }
+}
+
 /// Run a validated spec to its end and write its files.
 pub fn run(spec: &ClothSpec, params: Params, opts: &RunOptions) -> anyhow::Result<RunSummary> {
-    fs::create_dir_all(&opts.out)
-        .with_context(|| format!("cannot create output folder {}", opts.out.display()))?;
-    let path = |name: &str| -> PathBuf { opts.out.join(name) };
-    let dt_max = stable_dt(
-        params.method,
-        params.nx,
-        params.ny,
-        params.topology,
-        params.stiffness,
-        params.damper,
-        params.damping + params.viscosity,
-        params.mass,
-    )
-    .dt_max;
     let mut sim = Simulation::new(params, opts.threads);
     let p = sim.params().clone();
-    let mut observer = Observer::new(sim.mesh());
-    let mut rest = RestDetector::new(p.rest, p.particles());
-    let mut xyz = XyzWriter::create(&path("trajectory.xyz"))
-        .with_context(|| ctx(&opts.out, "trajectory.xyz"))?;
-    let mut csv = CsvWriter::create(&path("series.csv"), &Observables::columns())
-        .with_context(|| ctx(&opts.out, "series.csv"))?;
+    let mut rec = Recorder::create(&opts.out, &sim)?;
     let bar = progress_bar(opts.progress, p.steps);
-    let started = Instant::now();
     let mut status = RunStatus::Finished;
-    let mut error = None;
-    let mut last = record(&mut observer, &sim, &mut xyz, &mut csv, &opts.out)?;
-    rest.push(&last);
+    let mut error: Option<SimError> = None;
+    rec.record(&sim)?;
     while sim.step_index() < p.steps {
         let n = p.record_every.min(p.steps - sim.step_index());
-        let stepped = sim.advance(n);
-        if let Err(e) = stepped {
+        if let Err(e) = sim.advance(n) {
             error = Some(e);
             break;
         }
-        last = record(&mut observer, &sim, &mut xyz, &mut csv, &opts.out)?;
+        let (last, at_rest) = rec.record(&sim)?;
         bar.set_position(sim.step_index());
         if let Err(e) = sim.check_stretch(&last) {
             error = Some(e);
             break;
         }
-        if rest.push(&last) && p.stop_at_rest {
+        if at_rest && p.stop_at_rest {
             status = RunStatus::AtRest;
             break;
         }
     }
     bar.finish_and_clear();
-    let wall_time = started.elapsed().as_secs_f64();
-    if let Some(SimError::Diverged { .. }) = &error {
+    if error.is_some() {
         status = RunStatus::Diverged;
-        last = observer.observe(&sim);
     }
-    let frames = xyz.frames();
-    xyz.finish()
-        .with_context(|| ctx(&opts.out, "trajectory.xyz"))?;
-    csv.finish().with_context(|| ctx(&opts.out, "series.csv"))?;
-    let summary = RunSummary {
-        spec: spec.clone(),
-        status,
-        steps: sim.step_index(),
-        simulated_time: sim.time(),
-        wall_time,
-        particles: sim.mesh().particles(),
-        pinned: sim.params().pins.len(),
-        springs: sim.mesh().springs.len(),
-        frames,
-        threads: sim.threads(),
-        dt_max,
-        time_to_rest: rest.rest_time(),
-        final_observables: last,
-        error: error.map(|e| e.to_string()),
-        particle_steps_per_second: sim.step_index() as f64 * sim.mesh().particles() as f64
-            / wall_time.max(1e-9),
-    };
-    let json = serde_json::to_vec_pretty(&summary).context("cannot encode summary.json")?;
-    write_atomic(&path("summary.json"), &json).with_context(|| ctx(&opts.out, "summary.json"))?;
-    Ok(summary)
+    rec.finish(spec, &sim, status, error.map(|e| e.to_string()))
 }
 
 fn ctx(out: &Path, name: &str) -> String {
     format!("cannot write {}", out.join(name).display())
-}
-
-fn record(
-    observer: &mut Observer,
-    sim: &Simulation,
-    xyz: &mut XyzWriter,
-    csv: &mut CsvWriter,
-    out: &Path,
-) -> anyhow::Result<Observables> {
-    let o = observer.observe(sim);
-    xyz.write_frame(
-        o.step,
-        o.time,
-        sim.state(),
-        observer.strain_energy(),
-        sim.pinned(),
-    )
-    .with_context(|| ctx(out, "trajectory.xyz"))?;
-    csv.write_row(&o.values())
-        .with_context(|| ctx(out, "series.csv"))?;
-    Ok(o)
 }
 
 fn progress_bar(show: bool, steps: u64) -> indicatif::ProgressBar {
