@@ -15,3 +15,5 @@ pub mod cli;
 pub mod cloth;
 pub mod io;
 pub mod run;
+pub mod server;
+pub mod session;

@@ -104,7 +104,13 @@ impl Recorder {
     pub fn record(&mut self, sim: &Simulation) -> anyhow::Result<(Observables, bool)> {
         let o = self.observer.observe(sim);
         self.xyz
-            .write_frame(o.step, o.time, sim.state(), self.observer.strain_energy(), sim.pinned())
+            .write_frame(
+                o.step,
+                o.time,
+                sim.state(),
+                self.observer.strain_energy(),
+                sim.pinned(),
+            )
             .with_context(|| ctx(&self.out, "trajectory.xyz"))?;
         self.csv
             .write_row(&o.values())

@@ -1,7 +1,8 @@
-//! The `telar` command line: `run`, `validate`, `bench`.
+//! The `telar` command line: `serve`, `run`, `validate`, `bench`.
 
 mod bench;
 mod run;
+mod serve;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,12 +13,44 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "telar", version, about, long_about = None)]
 pub struct Cli {
+    /// Log format on stderr: readable text or JSON lines.
+    #[arg(
+        long,
+        global = true,
+        env = "TELAR_LOG_FORMAT",
+        value_enum,
+        default_value = "text"
+    )]
+    pub log_format: LogFormat,
     #[command(subcommand)]
     pub command: Command,
 }
 
+/// Log formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    Text,
+    Json,
+}
+
+/// Start tracing on stderr; the level comes from `RUST_LOG` (default: info
+/// for the server, warn otherwise).
+pub fn init_tracing(format: LogFormat, default_level: &str) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_level));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    match format {
+        LogFormat::Text => builder.init(),
+        LogFormat::Json => builder.json().init(),
+    }
+}
+
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Serve the REST API, the WebSocket stream and the viewer.
+    Serve(serve::ServeArgs),
     /// Run a spec to its end: trajectory.xyz, series.csv, summary.json.
     Run {
         /// The cloth spec (JSON).
@@ -64,7 +97,14 @@ pub enum Command {
 
 /// Dispatch a parsed command line.
 pub fn main(cli: Cli) -> ExitCode {
+    let level = if matches!(cli.command, Command::Serve(_)) {
+        "info"
+    } else {
+        "warn"
+    };
+    init_tracing(cli.log_format, level);
     match cli.command {
+        Command::Serve(args) => serve::serve(args),
         Command::Run {
             spec,
             out,

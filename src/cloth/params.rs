@@ -41,6 +41,8 @@ impl fmt::Display for FieldError {
 pub struct SpecError {
     /// The problems, in the order of the spec's fields.
     pub errors: Vec<FieldError>,
+    /// The text is not JSON at all (as opposed to JSON that breaks a rule).
+    pub syntax: bool,
 }
 
 impl SpecError {
@@ -50,7 +52,13 @@ impl SpecError {
                 field: field.into(),
                 message: message.into(),
             }],
+            syntax: false,
         }
+    }
+
+    fn syntax(mut self) -> Self {
+        self.syntax = true;
+        self
     }
 
     /// The first problem (the one to show when there is room for one).
@@ -328,7 +336,10 @@ impl Params {
             }
         }
         if !c.errors.is_empty() {
-            return Err(SpecError { errors: c.errors });
+            return Err(SpecError {
+                errors: c.errors,
+                syntax: false,
+            });
         }
         Ok(Params {
             nx,
@@ -367,11 +378,17 @@ impl Params {
 
 /// Parse JSON text into a [`ClothSpec`]; errors name the field path.
 pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
+    parse_json(text)
+}
+
+/// Parse JSON text into any serde type, with errors that name the field
+/// path (`spec` for the document itself) and say what is wrong in words.
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecError> {
     if text.trim().is_empty() {
-        return Err(SpecError::one("spec", "is empty: expected a JSON object"));
+        return Err(SpecError::one("spec", "is empty: expected a JSON object").syntax());
     }
     let mut de = serde_json::Deserializer::from_str(text);
-    let spec: ClothSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.inner();
         let at = format!("at line {} column {}", inner.line(), inner.column());
@@ -403,6 +420,10 @@ pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
                 format!("is not a field of this spec; expected {expected} ({at})"),
             );
         }
+        let syntax = matches!(
+            inner.classify(),
+            serde_json::error::Category::Eof | serde_json::error::Category::Syntax
+        );
         let message = match inner.classify() {
             serde_json::error::Category::Eof => {
                 format!("the JSON ends too early ({at})")
@@ -418,7 +439,8 @@ pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
             }
             _ => format!("{what} ({at})"),
         };
-        SpecError::one(field, message)
+        let e = SpecError::one(field, message);
+        if syntax { e.syntax() } else { e }
     })?;
     de.end().map_err(|e| {
         SpecError::one(
@@ -429,8 +451,9 @@ pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
                 e.column()
             ),
         )
+        .syntax()
     })?;
-    Ok(spec)
+    Ok(value)
 }
 
 /// An explicit integrator's stable step for this cloth, with its derivation.

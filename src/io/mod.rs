@@ -3,6 +3,7 @@
 
 pub mod atomic;
 pub mod csv;
+pub mod frame_codec;
 pub mod xyz;
 
 use std::fmt::Write as _;

@@ -1,0 +1,83 @@
+//! `telar serve`.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Args;
+
+use crate::server::{ServerConfig, serve as run_server};
+use crate::session::Limits;
+
+/// Settings of `telar serve`; each also reads an environment variable.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, env = "TELAR_ADDR", default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+    /// Where recorded sessions are written (`DIR/sessions/<id>/`).
+    #[arg(long, env = "TELAR_DATA_DIR", default_value = "data")]
+    pub data_dir: PathBuf,
+    /// Sessions alive at once.
+    #[arg(long, env = "TELAR_MAX_SESSIONS", default_value_t = Limits::default().max_sessions)]
+    pub max_sessions: usize,
+    /// Particles in one session.
+    #[arg(long, env = "TELAR_MAX_PARTICLES", default_value_t = Limits::default().max_particles_per_session)]
+    pub max_particles: usize,
+    /// Particles over all sessions.
+    #[arg(long, env = "TELAR_MAX_TOTAL_PARTICLES", default_value_t = Limits::default().max_total_particles)]
+    pub max_total_particles: usize,
+    /// WebSocket clients per session.
+    #[arg(long, env = "TELAR_MAX_CLIENTS", default_value_t = Limits::default().max_clients_per_session)]
+    pub max_clients: usize,
+    /// Largest request body, bytes.
+    #[arg(long, env = "TELAR_MAX_BODY_BYTES", default_value_t = Limits::default().max_body_bytes)]
+    pub max_body_bytes: usize,
+    /// Largest WebSocket message from a client, bytes.
+    #[arg(long, env = "TELAR_MAX_WS_MESSAGE_BYTES", default_value_t = Limits::default().max_ws_message_bytes)]
+    pub max_ws_message_bytes: usize,
+    /// Seconds a session without clients or requests lives on.
+    #[arg(long, env = "TELAR_IDLE_TIMEOUT", default_value_t = Limits::default().idle_timeout.as_secs())]
+    pub idle_timeout: u64,
+    /// Extra origins allowed to open WebSocket streams (comma-separated
+    /// `scheme://host[:port]`, or `*`); the server's own origin and clients
+    /// without an Origin header are always allowed.
+    #[arg(long, env = "TELAR_ALLOW_ORIGINS", value_delimiter = ',')]
+    pub allow_origin: Vec<String>,
+}
+
+pub fn serve(a: ServeArgs) -> ExitCode {
+    let config = ServerConfig {
+        addr: a.addr,
+        data_dir: a.data_dir,
+        limits: Limits {
+            max_sessions: a.max_sessions,
+            max_particles_per_session: a.max_particles,
+            max_total_particles: a.max_total_particles,
+            max_clients_per_session: a.max_clients,
+            max_body_bytes: a.max_body_bytes,
+            max_ws_message_bytes: a.max_ws_message_bytes,
+            idle_timeout: Duration::from_secs(a.idle_timeout),
+            ..Limits::default()
+        },
+        allowed_origins: a.allow_origin,
+    };
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: cannot start the async runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match runtime.block_on(run_server(config)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! A JSON body extractor whose errors name the field and use `ApiError`.
+
+use axum::body::Bytes;
+use axum::extract::{FromRequest, Request};
+use axum::http::StatusCode;
+use axum::http::header::CONTENT_TYPE;
+use serde::de::DeserializeOwned;
+
+use super::ApiError;
+use crate::cloth::params::parse_json;
+
+/// `Json<T>` with telar's errors: 415 without a JSON content type, 413 past
+/// the body limit, 400 for text that is not JSON, 422 for JSON of the wrong
+/// shape (with the field path).
+#[derive(Debug, Clone)]
+pub struct ApiJson<T>(pub T);
+
+impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+        let json = req
+            .headers()
+            .get(CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|ct| {
+                let ct = ct.split(';').next().unwrap_or("").trim();
+                ct.eq_ignore_ascii_case("application/json")
+            });
+        if !json {
+            return Err(ApiError::new(
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                "unsupported_media_type",
+                "the body must be JSON, sent with Content-Type: application/json",
+            ));
+        }
+        let bytes = Bytes::from_request(req, state).await?;
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "malformed_json",
+                format!("the body is not UTF-8: {e}"),
+            )
+        })?;
+        parse_body(text).map(ApiJson)
+    }
+}
+
+/// Parse a JSON body (also used for WebSocket messages).
+pub fn parse_body<T: DeserializeOwned>(text: &str) -> Result<T, ApiError> {
+    parse_json(text).map_err(|e| {
+        let first = e.first();
+        let field = if first.field == "spec" {
+            "body".to_string()
+        } else {
+            first.field.clone()
+        };
+        let message = format!("{field}: {}", first.message);
+        if e.syntax {
+            ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", message).with_field(field)
+        } else {
+            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_body", message)
+                .with_field(field)
+        }
+    })
+}

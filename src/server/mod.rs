@@ -1,0 +1,143 @@
+//! The HTTP service: REST under `/api/v1`, the WebSocket stream, health and
+//! metrics, graceful shutdown. Handlers never step physics: they talk to
+//! session workers through `session`.
+
+mod error;
+mod json;
+mod routes;
+mod ws;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use tokio::sync::watch;
+
+pub use error::ApiError;
+
+use crate::session::{Limits, Registry};
+
+/// How the server runs.
+#[derive(Debug, Clone)]
+pub struct ServerConfig {
+    pub addr: SocketAddr,
+    pub data_dir: PathBuf,
+    pub limits: Limits,
+    /// Origins allowed on the WebSocket upgrade besides the server's own
+    /// (`scheme://host[:port]`, or `*` for any).
+    pub allowed_origins: Vec<String>,
+}
+
+/// What every handler can reach.
+#[derive(Debug, Clone)]
+pub struct AppState {
+    pub registry: Arc<Registry>,
+    pub allowed_origins: Arc<Vec<String>>,
+    /// Turns true when the server begins to shut down.
+    pub shutdown: watch::Receiver<bool>,
+}
+
+impl AppState {
+    /// State for a server with these settings; `shutdown` is the sender
+    /// that starts its shutdown.
+    pub fn new(config: &ServerConfig) -> (Self, watch::Sender<bool>) {
+        let (tx, rx) = watch::channel(false);
+        let state = Self {
+            registry: Arc::new(Registry::new(config.limits.clone(), &config.data_dir)),
+            allowed_origins: Arc::new(config.allowed_origins.clone()),
+            shutdown: rx,
+        };
+        (state, tx)
+    }
+}
+
+/// The whole service as a router (tests call this directly).
+pub fn app(state: AppState) -> Router {
+    let limit = state.registry.limits.max_body_bytes;
+    routes::router()
+        .layer(DefaultBodyLimit::max(limit))
+        .with_state(state)
+}
+
+/// Stop idle sessions now and then.
+async fn reap_idle(state: AppState) {
+    let mut tick = tokio::time::interval(Duration::from_secs(5));
+    loop {
+        tick.tick().await;
+        let timeout = state.registry.limits.idle_timeout;
+        for s in state.registry.list() {
+            if s.idle_for().is_some_and(|idle| idle > timeout) {
+                tracing::info!(id = %s.id, "stopping an idle session");
+                if let Some(s) = state.registry.remove(&s.id) {
+                    tokio::task::spawn_blocking(move || s.stop_and_join());
+                }
+            }
+        }
+    }
+}
+
+/// Serve until SIGINT or SIGTERM, then shut down in order: stop accepting,
+/// tell WebSocket clients (close 1001), stop the workers (recordings end
+/// whole, marked interrupted), return.
+pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
+    let listener = tokio::net::TcpListener::bind(config.addr).await?;
+    let local = listener.local_addr()?;
+    let (state, shutdown_tx) = AppState::new(&config);
+    tracing::info!(addr = %local, data_dir = %config.data_dir.display(), "telar serving");
+    eprintln!("telar: listening on http://{local}");
+    let reaper = tokio::spawn(reap_idle(state.clone()));
+    let registry = Arc::clone(&state.registry);
+    let router = app(state);
+    let signal = async move {
+        shutdown_signal().await;
+        tracing::info!("shutting down");
+        registry.begin_shutdown();
+        let _ = shutdown_tx.send(true);
+        // Let WebSocket tasks send their close frames.
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        let r = Arc::clone(&registry);
+        let _ = tokio::task::spawn_blocking(move || r.stop_all()).await;
+    };
+    axum::serve(
+        listener,
+        router.into_make_service_with_connect_info::<SocketAddr>(),
+    )
+    .with_graceful_shutdown(signal)
+    .await?;
+    reaper.abort();
+    tracing::info!("stopped");
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = term => {},
+    }
+}
+
+/// Every route as (method, path): the router's own table, for checking
+/// against `api/openapi.yaml`.
+pub fn route_table() -> Vec<(&'static str, &'static str)> {
+    routes::routes()
+        .into_iter()
+        .map(|(m, p, _)| (m, p))
+        .collect()
+}

@@ -1,0 +1,419 @@
+//! REST routes under `/api/v1`, health and metrics. The table in
+//! [`routes`] is the router; `tests/openapi.rs` checks it against
+//! `api/openapi.yaml`.
+
+use std::fmt::Write as _;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use axum::Json;
+use axum::Router;
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{MethodRouter, delete, get, post, put};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use super::json::ApiJson;
+use super::{ApiError, AppState, ws};
+use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
+
+/// Every route: method, path, handler. The router is built from this table.
+pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
+    vec![
+        ("get", "/healthz", get(healthz)),
+        ("get", "/readyz", get(readyz)),
+        ("get", "/metrics", get(metrics)),
+        ("get", "/api/v1/sessions", get(list_sessions)),
+        ("post", "/api/v1/sessions", post(create_session)),
+        ("get", "/api/v1/sessions/{id}", get(get_session)),
+        ("delete", "/api/v1/sessions/{id}", delete(delete_session)),
+        ("post", "/api/v1/sessions/{id}/pause", post(pause)),
+        ("post", "/api/v1/sessions/{id}/resume", post(resume)),
+        ("post", "/api/v1/sessions/{id}/reset", post(reset)),
+        ("put", "/api/v1/sessions/{id}/wind", put(wind)),
+        ("post", "/api/v1/sessions/{id}/pins", post(pin)),
+        (
+            "delete",
+            "/api/v1/sessions/{id}/pins/{i}/{j}",
+            delete(unpin),
+        ),
+        ("post", "/api/v1/sessions/{id}/drag", post(drag)),
+        (
+            "delete",
+            "/api/v1/sessions/{id}/drag/{i}/{j}",
+            delete(release),
+        ),
+        ("get", "/api/v1/sessions/{id}/frame", get(frame)),
+        ("get", "/api/v1/sessions/{id}/files/{name}", get(file)),
+        ("get", "/api/v1/sessions/{id}/stream", get(ws::stream)),
+    ]
+}
+
+pub fn router() -> Router<AppState> {
+    let mut r = Router::new();
+    for (_, path, handler) in routes() {
+        r = r.route(path, handler);
+    }
+    r.fallback(|| async { ApiError::not_found("no such route") })
+}
+
+fn session(state: &AppState, id: &str) -> Result<Arc<Session>, ApiError> {
+    let s = state
+        .registry
+        .get(id)
+        .ok_or_else(|| ApiError::not_found(format!("no session {id}")).with_field("id"))?;
+    s.touch();
+    Ok(s)
+}
+
+/// A session as the API shows it.
+#[derive(Debug, Serialize)]
+pub struct SessionView {
+    pub id: String,
+    pub mode: Mode,
+    pub speed: f64,
+    pub fps: f64,
+    pub nx: usize,
+    pub ny: usize,
+    pub particles: usize,
+    pub clients: usize,
+    pub recording: bool,
+    pub stream: String,
+    #[serde(flatten)]
+    pub live: Live,
+}
+
+fn view(s: &Session) -> SessionView {
+    SessionView {
+        id: s.id.clone(),
+        mode: s.mode,
+        speed: s.speed,
+        fps: s.fps,
+        nx: s.nx,
+        ny: s.ny,
+        particles: s.particles(),
+        clients: s.clients.load(Ordering::Relaxed),
+        recording: s.recording.is_some(),
+        stream: format!("/api/v1/sessions/{}/stream", s.id),
+        live: s.live(),
+    }
+}
+
+async fn healthz() -> Json<Value> {
+    Json(json!({ "status": "ok" }))
+}
+
+async fn readyz(State(state): State<AppState>) -> Response {
+    if state.registry.is_shutting_down() {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "shutting_down",
+            "the server is shutting down",
+        )
+        .into_response()
+    } else {
+        Json(json!({ "status": "ready" })).into_response()
+    }
+}
+
+async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
+    let sessions = state.registry.list();
+    let mut out = String::new();
+    let _ = writeln!(out, "# HELP telar_sessions Sessions by status.");
+    let _ = writeln!(out, "# TYPE telar_sessions gauge");
+    for status in [
+        Status::Running,
+        Status::Paused,
+        Status::Finished,
+        Status::Diverged,
+        Status::Stopped,
+    ] {
+        let n = sessions
+            .iter()
+            .filter(|s| s.live().status == status)
+            .count();
+        let _ = writeln!(out, "telar_sessions{{status=\"{}\"}} {n}", status.name());
+    }
+    let _ = writeln!(
+        out,
+        "# HELP telar_steps_per_second Steps per second of each session."
+    );
+    let _ = writeln!(out, "# TYPE telar_steps_per_second gauge");
+    for s in &sessions {
+        let _ = writeln!(
+            out,
+            "telar_steps_per_second{{session=\"{}\"}} {}",
+            s.id,
+            s.live().steps_per_second
+        );
+    }
+    let c = &state.registry.counters;
+    for (name, help, kind, value) in [
+        (
+            "telar_frames_sent_total",
+            "Binary frames sent to WebSocket clients.",
+            "counter",
+            c.frames_sent.load(Ordering::Relaxed),
+        ),
+        (
+            "telar_frames_dropped_total",
+            "Frames a client skipped because it was slower than the session.",
+            "counter",
+            c.frames_dropped.load(Ordering::Relaxed),
+        ),
+        (
+            "telar_websocket_clients",
+            "WebSocket clients connected.",
+            "gauge",
+            c.ws_clients.load(Ordering::Relaxed) as u64,
+        ),
+        (
+            "telar_sessions_created_total",
+            "Sessions created.",
+            "counter",
+            c.sessions_created.load(Ordering::Relaxed),
+        ),
+    ] {
+        let _ = writeln!(
+            out,
+            "# HELP {name} {help}\n# TYPE {name} {kind}\n{name} {value}"
+        );
+    }
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
+}
+
+async fn list_sessions(State(state): State<AppState>) -> Json<Value> {
+    let v: Vec<SessionView> = state.registry.list().iter().map(|s| view(s)).collect();
+    Json(json!({ "sessions": v }))
+}
+
+async fn create_session(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<CreateRequest>,
+) -> Result<(StatusCode, Json<SessionView>), ApiError> {
+    let registry = Arc::clone(&state.registry);
+    let s = tokio::task::spawn_blocking(move || registry.create(req))
+        .await
+        .map_err(|e| {
+            ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "unavailable",
+                e.to_string(),
+            )
+        })??;
+    Ok((StatusCode::CREATED, Json(view(&s))))
+}
+
+async fn get_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<SessionView>, ApiError> {
+    let s = session(&state, &id)?;
+    Ok(Json(view(&s)))
+}
+
+async fn delete_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Value>, ApiError> {
+    let s = state
+        .registry
+        .remove(&id)
+        .ok_or_else(|| ApiError::not_found(format!("no session {id}")).with_field("id"))?;
+    let stopped = Arc::clone(&s);
+    let _ = tokio::task::spawn_blocking(move || stopped.stop_and_join()).await;
+    let live = s.live();
+    Ok(Json(
+        json!({ "id": id, "status": live.status, "step": live.step }),
+    ))
+}
+
+async fn control(state: &AppState, id: &str, c: Control) -> Result<Json<Ack>, ApiError> {
+    Ok(Json(session(state, id)?.control(c).await?))
+}
+
+async fn pause(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Ack>, ApiError> {
+    control(&state, &id, Control::Pause).await
+}
+
+async fn resume(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Ack>, ApiError> {
+    control(&state, &id, Control::Resume).await
+}
+
+async fn reset(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Ack>, ApiError> {
+    control(&state, &id, Control::Reset).await
+}
+
+/// Body of `PUT .../wind`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindBody {
+    #[serde(default)]
+    velocity: Option<[f64; 3]>,
+    #[serde(default)]
+    viscosity: Option<f64>,
+    #[serde(default)]
+    gusts: Option<bool>,
+}
+
+async fn wind(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(b): ApiJson<WindBody>,
+) -> Result<Json<Ack>, ApiError> {
+    let c = Control::Wind {
+        velocity: b.velocity,
+        viscosity: b.viscosity,
+        gusts: b.gusts,
+    };
+    control(&state, &id, c).await
+}
+
+/// Body of `POST .../pins`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PinBody {
+    i: u32,
+    j: u32,
+}
+
+async fn pin(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(b): ApiJson<PinBody>,
+) -> Result<Json<Ack>, ApiError> {
+    control(&state, &id, Control::Pin { i: b.i, j: b.j }).await
+}
+
+fn grid_index(i: &str, j: &str) -> Result<(u32, u32), ApiError> {
+    let parse = |v: &str, name: &str| {
+        v.parse::<u32>().map_err(|_| {
+            ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "bad_path",
+                format!("{name}: must be a grid index (0 or more), got {v:?}"),
+            )
+            .with_field(name.to_string())
+        })
+    };
+    Ok((parse(i, "i")?, parse(j, "j")?))
+}
+
+async fn unpin(
+    State(state): State<AppState>,
+    Path((id, i, j)): Path<(String, String, String)>,
+) -> Result<Json<Ack>, ApiError> {
+    let (i, j) = grid_index(&i, &j)?;
+    control(&state, &id, Control::Unpin { i, j }).await
+}
+
+/// Body of `POST .../drag`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DragBody {
+    i: u32,
+    j: u32,
+    target: [f64; 3],
+}
+
+async fn drag(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(b): ApiJson<DragBody>,
+) -> Result<Json<Ack>, ApiError> {
+    control(
+        &state,
+        &id,
+        Control::Drag {
+            i: b.i,
+            j: b.j,
+            target: b.target,
+        },
+    )
+    .await
+}
+
+async fn release(
+    State(state): State<AppState>,
+    Path((id, i, j)): Path<(String, String, String)>,
+) -> Result<Json<Ack>, ApiError> {
+    let (i, j) = grid_index(&i, &j)?;
+    control(&state, &id, Control::Release { i, j }).await
+}
+
+async fn frame(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Value>, ApiError> {
+    let s = session(&state, &id)?;
+    let f = s
+        .latest_frame()
+        .ok_or_else(|| ApiError::not_found(format!("session {id} has no frame yet")))?;
+    let positions: Vec<[f32; 3]> = f
+        .positions
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    Ok(Json(json!({
+        "step": f.step,
+        "time": f.time,
+        "positions": positions,
+        "strain_energy": f.strain_energy,
+        "observables": f.observables,
+    })))
+}
+
+/// The files a recorded session may serve, by name (never a path from the
+/// request).
+const FILES: [(&str, &str); 3] = [
+    ("trajectory.xyz", "chemical/x-xyz"),
+    ("series.csv", "text/csv"),
+    ("summary.json", "application/json"),
+];
+
+async fn file(
+    State(state): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    let s = session(&state, &id)?;
+    let Some(&(name, mime)) = FILES.iter().find(|(n, _)| *n == name) else {
+        return Err(ApiError::not_found(format!(
+            "no file {name:?}; the files are trajectory.xyz, series.csv and summary.json"
+        ))
+        .with_field("name"));
+    };
+    let dir = s
+        .recording
+        .clone()
+        .ok_or_else(|| ApiError::not_found(format!("session {id} does not record")))?;
+    if name == "summary.json" && !s.live().status.is_final() {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "not_ready",
+            format!("summary.json is written when session {id} ends"),
+        ));
+    }
+    let bytes = tokio::fs::read(dir.join(name))
+        .await
+        .map_err(|e| ApiError::not_found(format!("{name} of session {id}: {e}")))?;
+    let disposition = format!("attachment; filename=\"{id}-{name}\"");
+    Ok((
+        [
+            (header::CONTENT_TYPE, mime.to_string()),
+            (header::CONTENT_DISPOSITION, disposition),
+        ],
+        bytes,
+    )
+        .into_response())
+}

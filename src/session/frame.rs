@@ -1,0 +1,67 @@
+//! What a session publishes: frames (latest wins) and events.
+
+use serde::Serialize;
+
+use crate::cloth::Observables;
+
+/// One recorded step, ready to encode for clients.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Frames published before this one by the session (to count skips).
+    pub seq: u64,
+    pub step: u64,
+    /// s.
+    pub time: f64,
+    /// x, y, z per particle, m.
+    pub positions: Vec<f32>,
+    /// Per-particle elastic energy, J.
+    pub strain_energy: Vec<f32>,
+    pub observables: Observables,
+}
+
+/// A session's lifecycle state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Running,
+    Paused,
+    /// A batch session that ran its whole duration (or came to rest).
+    Finished,
+    Diverged,
+    /// Deleted, or ended by the server shutting down.
+    Stopped,
+}
+
+impl Status {
+    /// Whether the worker has ended.
+    pub fn is_final(self) -> bool {
+        matches!(self, Status::Finished | Status::Diverged | Status::Stopped)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Running => "running",
+            Status::Paused => "paused",
+            Status::Finished => "finished",
+            Status::Diverged => "diverged",
+            Status::Stopped => "stopped",
+        }
+    }
+}
+
+/// Something clients should hear about, in order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Event {
+    /// The status changed.
+    Status {
+        status: Status,
+        step: u64,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        reason: Option<String>,
+    },
+    /// A control operation took effect before step `step`.
+    Applied { op: String, step: u64 },
+    /// The particles held fixed changed (flat indices `j * nx + i`).
+    Pinned { pinned: Vec<usize>, step: u64 },
+}

@@ -1,0 +1,446 @@
+//! Sessions as actors: each cloth steps on its own worker thread, owns its
+//! [`Simulation`], takes commands on a bounded channel between steps, and
+//! publishes frames latest-wins (a slow client skips frames; nothing
+//! queues without bound) and events on a bounded broadcast (a client that
+//! lags far behind is told so and skips ahead).
+//!
+//! [`Registry`] holds the sessions and the limits. Its lock is held only to
+//! look up, insert or remove, never across an await or a blocking call.
+
+mod frame;
+mod worker;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+use tokio::sync::{broadcast, oneshot, watch};
+
+pub use frame::{Event, Frame, Status};
+
+use crate::cloth::{ClothSpec, Observables, Params, SpecError};
+
+/// Server limits. Every one is a command-line flag and an environment
+/// variable of `telar serve`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Limits {
+    /// Sessions alive at once (running, paused or ended but not deleted).
+    pub max_sessions: usize,
+    /// Particles in one session.
+    pub max_particles_per_session: usize,
+    /// Particles over all live sessions.
+    pub max_total_particles: usize,
+    /// WebSocket clients of one session.
+    pub max_clients_per_session: usize,
+    /// Request body, bytes.
+    pub max_body_bytes: usize,
+    /// WebSocket message from a client, bytes.
+    pub max_ws_message_bytes: usize,
+    /// A session with no client and no request for this long is stopped.
+    pub idle_timeout: Duration,
+    /// Largest realtime speed factor.
+    pub max_speed: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_sessions: 32,
+            max_particles_per_session: 65_536,
+            max_total_particles: 262_144,
+            max_clients_per_session: 16,
+            max_body_bytes: 1 << 20,
+            max_ws_message_bytes: 64 << 10,
+            idle_timeout: Duration::from_secs(600),
+            max_speed: 100.0,
+        }
+    }
+}
+
+/// How a session steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Paced to the wall clock times `speed`, frames at `fps`.
+    #[default]
+    Realtime,
+    /// As fast as possible for the spec's run length.
+    Batch,
+}
+
+/// The body of `POST /api/v1/sessions`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CreateRequest {
+    pub spec: ClothSpec,
+    #[serde(default)]
+    pub mode: Mode,
+    /// Realtime speed factor (simulated s per wall s). Default 1.
+    #[serde(default = "one")]
+    pub speed: f64,
+    /// Realtime frames per second. Default 60.
+    #[serde(default = "sixty")]
+    pub fps: f64,
+    /// Batch only: write trajectory.xyz, series.csv, summary.json to the
+    /// data directory. Default false.
+    #[serde(default)]
+    pub record: bool,
+    /// Worker threads for stepping (large grids). Default 1.
+    #[serde(default = "one_thread")]
+    pub threads: usize,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn sixty() -> f64 {
+    60.0
+}
+fn one_thread() -> usize {
+    1
+}
+
+/// A live control operation, applied between steps.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "op", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Control {
+    Pause,
+    Resume,
+    Reset,
+    /// Change any of the wind's velocity (m/s), viscosity (kg/s), gusts on/off.
+    Wind {
+        #[serde(default)]
+        velocity: Option<[f64; 3]>,
+        #[serde(default)]
+        viscosity: Option<f64>,
+        #[serde(default)]
+        gusts: Option<bool>,
+    },
+    Pin {
+        i: u32,
+        j: u32,
+    },
+    Unpin {
+        i: u32,
+        j: u32,
+    },
+    /// Pull particle (i, j) toward `target` (m) until released.
+    Drag {
+        i: u32,
+        j: u32,
+        target: [f64; 3],
+    },
+    Release {
+        i: u32,
+        j: u32,
+    },
+}
+
+impl Control {
+    /// The operation's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Control::Pause => "pause",
+            Control::Resume => "resume",
+            Control::Reset => "reset",
+            Control::Wind { .. } => "wind",
+            Control::Pin { .. } => "pin",
+            Control::Unpin { .. } => "unpin",
+            Control::Drag { .. } => "drag",
+            Control::Release { .. } => "release",
+        }
+    }
+}
+
+/// The answer to a control operation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Ack {
+    pub op: &'static str,
+    /// The step before which it took effect.
+    pub step: u64,
+    pub status: Status,
+}
+
+/// Why a session could not be created or controlled.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SessionError {
+    #[error("{0}")]
+    InvalidSpec(SpecError),
+    #[error("{field}: {message}")]
+    Invalid { field: String, message: String },
+    #[error("{0}")]
+    Limit(String),
+    #[error("session {0} has ended ({1})")]
+    Ended(String, &'static str),
+    #[error("session {0} is busy: too many control operations waiting")]
+    Busy(String),
+    #[error("session {0} did not answer")]
+    Gone(String),
+}
+
+pub(crate) struct Command {
+    control: Control,
+    reply: oneshot::Sender<Result<Ack, SessionError>>,
+}
+
+/// What changes while a session runs (behind a short-held lock).
+#[derive(Debug, Clone, Serialize)]
+pub struct Live {
+    pub status: Status,
+    pub step: u64,
+    /// s.
+    pub time: f64,
+    /// Simulated seconds per wall second over the last second or so.
+    pub realtime_factor: f64,
+    pub steps_per_second: f64,
+    pub latest: Option<Observables>,
+    pub reason: Option<String>,
+    /// Flat indices of the particles held fixed.
+    pub pinned: Vec<usize>,
+}
+
+/// One session: its fixed facts and handles to its worker.
+#[derive(Debug)]
+pub struct Session {
+    pub id: String,
+    pub spec: ClothSpec,
+    pub mode: Mode,
+    pub speed: f64,
+    pub fps: f64,
+    pub nx: usize,
+    pub ny: usize,
+    pub triangles: Vec<[u32; 3]>,
+    /// Where its recording goes, if it records.
+    pub recording: Option<PathBuf>,
+    commands: SyncSender<Command>,
+    frames: watch::Receiver<Option<Arc<Frame>>>,
+    events: broadcast::Sender<Event>,
+    live: Arc<Mutex<Live>>,
+    stop: Arc<AtomicBool>,
+    worker: Mutex<Option<JoinHandle<()>>>,
+    /// WebSocket clients now.
+    pub clients: AtomicUsize,
+    last_seen: Mutex<Instant>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+impl Session {
+    /// Particles in the cloth.
+    pub fn particles(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// A copy of the changing state.
+    pub fn live(&self) -> Live {
+        lock(&self.live).clone()
+    }
+
+    /// The latest frame, if any yet.
+    pub fn latest_frame(&self) -> Option<Arc<Frame>> {
+        self.frames.borrow().clone()
+    }
+
+    /// A receiver of frames (latest wins).
+    pub fn subscribe_frames(&self) -> watch::Receiver<Option<Arc<Frame>>> {
+        self.frames.clone()
+    }
+
+    /// A receiver of events.
+    pub fn subscribe_events(&self) -> broadcast::Receiver<Event> {
+        self.events.subscribe()
+    }
+
+    /// Note activity (a request or a client), for the idle timeout.
+    pub fn touch(&self) {
+        *lock(&self.last_seen) = Instant::now();
+    }
+
+    /// Time since the last activity, if no client is connected.
+    pub fn idle_for(&self) -> Option<Duration> {
+        (self.clients.load(Ordering::Relaxed) == 0).then(|| lock(&self.last_seen).elapsed())
+    }
+
+    /// Send a control operation and wait for its answer.
+    pub async fn control(&self, control: Control) -> Result<Ack, SessionError> {
+        self.touch();
+        let status = lock(&self.live).status;
+        if status.is_final() {
+            return Err(SessionError::Ended(self.id.clone(), status.name()));
+        }
+        let (reply, answer) = oneshot::channel();
+        match self.commands.try_send(Command { control, reply }) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) => return Err(SessionError::Busy(self.id.clone())),
+            Err(TrySendError::Disconnected(_)) => {
+                return Err(SessionError::Ended(
+                    self.id.clone(),
+                    lock(&self.live).status.name(),
+                ));
+            }
+        }
+        match tokio::time::timeout(Duration::from_secs(10), answer).await {
+            Ok(Ok(result)) => result,
+            _ => Err(SessionError::Gone(self.id.clone())),
+        }
+    }
+
+    /// Ask the worker to stop and wait for it (it finishes its recording).
+    pub fn stop_and_join(&self) {
+        self.stop.store(true, Ordering::Release);
+        let handle = lock(&self.worker).take();
+        if let Some(h) = handle {
+            let _ = h.join();
+        }
+    }
+}
+
+/// Counters for `/metrics`.
+#[derive(Debug, Default)]
+pub struct Counters {
+    pub frames_sent: AtomicU64,
+    pub frames_dropped: AtomicU64,
+    pub ws_clients: AtomicUsize,
+    pub sessions_created: AtomicU64,
+}
+
+/// All sessions, the limits and the data directory.
+#[derive(Debug)]
+pub struct Registry {
+    sessions: Mutex<HashMap<String, Arc<Session>>>,
+    pub limits: Limits,
+    pub data_dir: PathBuf,
+    next_id: AtomicU64,
+    pub counters: Counters,
+    shutting_down: AtomicBool,
+}
+
+impl Registry {
+    pub fn new(limits: Limits, data_dir: &Path) -> Self {
+        Self {
+            sessions: Mutex::new(HashMap::new()),
+            limits,
+            data_dir: data_dir.to_path_buf(),
+            next_id: AtomicU64::new(1),
+            counters: Counters::default(),
+            shutting_down: AtomicBool::new(false),
+        }
+    }
+
+    /// Validate a request against the spec rules and the limits, then
+    /// start its worker.
+    pub fn create(&self, req: CreateRequest) -> Result<Arc<Session>, SessionError> {
+        if self.shutting_down.load(Ordering::Acquire) {
+            return Err(SessionError::Limit("the server is shutting down".into()));
+        }
+        let params = Params::from_spec(&req.spec).map_err(SessionError::InvalidSpec)?;
+        let invalid = |field: &str, message: String| SessionError::Invalid {
+            field: field.into(),
+            message,
+        };
+        if !(req.speed.is_finite() && req.speed > 0.0 && req.speed <= self.limits.max_speed) {
+            return Err(invalid(
+                "speed",
+                format!(
+                    "must be above 0 and at most {}, got {}",
+                    self.limits.max_speed, req.speed
+                ),
+            ));
+        }
+        if !(req.fps.is_finite() && (1.0..=240.0).contains(&req.fps)) {
+            return Err(invalid(
+                "fps",
+                format!("must be between 1 and 240, got {}", req.fps),
+            ));
+        }
+        if !(1..=16).contains(&req.threads) {
+            return Err(invalid(
+                "threads",
+                format!("must be between 1 and 16, got {}", req.threads),
+            ));
+        }
+        if req.record && req.mode != Mode::Batch {
+            return Err(invalid("record", "only batch sessions record".into()));
+        }
+        let n = params.particles();
+        if n > self.limits.max_particles_per_session {
+            return Err(invalid(
+                "spec.grid",
+                format!(
+                    "{} x {} = {n} particles is more than this server's limit of {} per session",
+                    params.nx, params.ny, self.limits.max_particles_per_session
+                ),
+            ));
+        }
+        let id = format!("s{}", self.next_id.fetch_add(1, Ordering::Relaxed));
+        let recording = req.record.then(|| self.data_dir.join("sessions").join(&id));
+        let mut sessions = lock(&self.sessions);
+        if sessions.len() >= self.limits.max_sessions {
+            return Err(SessionError::Limit(format!(
+                "{} sessions are open, the limit; delete one first",
+                sessions.len()
+            )));
+        }
+        let total: usize = sessions.values().map(|s| s.particles()).sum();
+        if total + n > self.limits.max_total_particles {
+            return Err(SessionError::Limit(format!(
+                "{total} particles are in use and this session adds {n}, over the limit of {}",
+                self.limits.max_total_particles
+            )));
+        }
+        let session = worker::start(id.clone(), req, params, recording);
+        sessions.insert(id, Arc::clone(&session));
+        drop(sessions);
+        self.counters
+            .sessions_created
+            .fetch_add(1, Ordering::Relaxed);
+        Ok(session)
+    }
+
+    pub fn get(&self, id: &str) -> Option<Arc<Session>> {
+        lock(&self.sessions).get(id).cloned()
+    }
+
+    /// Sessions, oldest first.
+    pub fn list(&self) -> Vec<Arc<Session>> {
+        let mut v: Vec<Arc<Session>> = lock(&self.sessions).values().cloned().collect();
+        v.sort_by_key(|s| {
+            s.id.trim_start_matches('s')
+                .parse::<u64>()
+                .unwrap_or(u64::MAX)
+        });
+        v
+    }
+
+    /// Remove a session from the registry (the caller stops it).
+    pub fn remove(&self, id: &str) -> Option<Arc<Session>> {
+        lock(&self.sessions).remove(id)
+    }
+
+    /// Refuse new sessions from now on.
+    pub fn begin_shutdown(&self) {
+        self.shutting_down.store(true, Ordering::Release);
+    }
+
+    pub fn is_shutting_down(&self) -> bool {
+        self.shutting_down.load(Ordering::Acquire)
+    }
+
+    /// Stop every worker (recordings end as interrupted) and wait for them.
+    pub fn stop_all(&self) {
+        let all: Vec<Arc<Session>> = lock(&self.sessions).values().cloned().collect();
+        for s in &all {
+            s.stop.store(true, Ordering::Release);
+        }
+        for s in &all {
+            s.stop_and_join();
+        }
+    }
+}

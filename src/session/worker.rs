@@ -1,0 +1,437 @@
+//! A session's worker thread: owns the simulation, applies commands between
+//! steps, paces realtime sessions, records batch ones, publishes frames.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use tokio::sync::{broadcast, watch};
+
+use super::{
+    Ack, Command, Control, CreateRequest, Event, Frame, Live, Mode, Session, SessionError, Status,
+    lock,
+};
+use crate::cloth::{ClothSpec, Observer, Params, Simulation};
+use crate::run::{Recorder, RunStatus};
+
+/// Control operations that may wait for a worker.
+const COMMAND_QUEUE: usize = 64;
+/// Events a client may fall behind by before it skips ahead.
+const EVENT_QUEUE: usize = 256;
+
+pub(super) fn start(
+    id: String,
+    req: CreateRequest,
+    params: Params,
+    recording: Option<PathBuf>,
+) -> Arc<Session> {
+    let (tx, rx) = sync_channel(COMMAND_QUEUE);
+    let (frame_tx, frame_rx) = watch::channel(None);
+    let (event_tx, _) = broadcast::channel(EVENT_QUEUE);
+    let pinned: Vec<usize> = params.pins.clone();
+    let live = Arc::new(Mutex::new(Live {
+        status: Status::Running,
+        step: 0,
+        time: 0.0,
+        realtime_factor: 0.0,
+        steps_per_second: 0.0,
+        latest: None,
+        reason: None,
+        pinned,
+    }));
+    let stop = Arc::new(AtomicBool::new(false));
+    let mesh = crate::cloth::mesh::Mesh::new(&params);
+    let session = Arc::new(Session {
+        id: id.clone(),
+        spec: req.spec.clone(),
+        mode: req.mode,
+        speed: req.speed,
+        fps: req.fps,
+        nx: params.nx,
+        ny: params.ny,
+        triangles: mesh.triangles.clone(),
+        recording: recording.clone(),
+        commands: tx,
+        frames: frame_rx,
+        events: event_tx.clone(),
+        live: Arc::clone(&live),
+        stop: Arc::clone(&stop),
+        worker: Mutex::new(None),
+        clients: AtomicUsize::new(0),
+        last_seen: Mutex::new(Instant::now()),
+    });
+    let worker = Worker {
+        id: id.clone(),
+        spec: req.spec,
+        params: params.clone(),
+        sim: Simulation::new(params, req.threads),
+        observer: Observer::new(&mesh),
+        threads: req.threads,
+        mode: req.mode,
+        speed: req.speed,
+        fps: req.fps,
+        commands: rx,
+        frames: frame_tx,
+        events: event_tx,
+        live,
+        stop,
+        recorder: None,
+        recording,
+        status: Status::Running,
+        seq: 0,
+    };
+    let handle = std::thread::Builder::new()
+        .name(format!("telar-{id}"))
+        .spawn(move || worker.run());
+    match handle {
+        Ok(h) => *lock(&session.worker) = Some(h),
+        Err(e) => {
+            let mut l = lock(&session.live);
+            l.status = Status::Stopped;
+            l.reason = Some(format!("could not start a worker thread: {e}"));
+        }
+    }
+    session
+}
+
+struct Worker {
+    id: String,
+    spec: ClothSpec,
+    params: Params,
+    sim: Simulation,
+    observer: Observer,
+    threads: usize,
+    mode: Mode,
+    speed: f64,
+    fps: f64,
+    commands: Receiver<Command>,
+    frames: watch::Sender<Option<Arc<Frame>>>,
+    events: broadcast::Sender<Event>,
+    live: Arc<Mutex<Live>>,
+    stop: Arc<AtomicBool>,
+    recorder: Option<Recorder>,
+    recording: Option<PathBuf>,
+    status: Status,
+    seq: u64,
+}
+
+impl Worker {
+    fn run(mut self) {
+        let span = tracing::info_span!("session", id = %self.id);
+        let _enter = span.enter();
+        if let Some(dir) = self.recording.clone() {
+            match Recorder::create(&dir, &self.sim) {
+                Ok(r) => self.recorder = Some(r),
+                Err(e) => {
+                    self.end(Status::Stopped, Some(format!("cannot record: {e:#}")));
+                    return;
+                }
+            }
+        }
+        self.publish();
+        let frame_wall = Duration::from_secs_f64(1.0 / self.fps);
+        let mut deadline = Instant::now() + frame_wall;
+        let mut window = (Instant::now(), self.sim.time(), self.sim.step_index());
+        loop {
+            if self.stop.load(Ordering::Acquire) {
+                self.end(Status::Stopped, Some("stopped".into()));
+                return;
+            }
+            // Commands first; block briefly on them while not running.
+            if self.status == Status::Paused {
+                match self.commands.recv_timeout(Duration::from_millis(50)) {
+                    Ok(c) => self.apply(c),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => {
+                        self.end(Status::Stopped, Some("stopped".into()));
+                        return;
+                    }
+                }
+                deadline = Instant::now() + frame_wall;
+                window = (Instant::now(), self.sim.time(), self.sim.step_index());
+                continue;
+            }
+            while let Ok(c) = self.commands.try_recv() {
+                self.apply(c);
+            }
+            if self.status != Status::Running {
+                continue;
+            }
+            let steps = match self.mode {
+                Mode::Realtime => ((self.speed / self.fps / self.params.dt).round() as u64).max(1),
+                Mode::Batch => self
+                    .params
+                    .record_every
+                    .min(self.params.steps - self.sim.step_index()),
+            };
+            if let Err(e) = self.sim.advance(steps) {
+                self.end(Status::Diverged, Some(e.to_string()));
+                return;
+            }
+            let at_rest = self.publish();
+            let latest = lock(&self.live).latest;
+            if let Some(o) = latest
+                && let Err(e) = self.sim.check_stretch(&o)
+            {
+                self.end(Status::Diverged, Some(e.to_string()));
+                return;
+            }
+            // Rates over a window of about a second.
+            let now = Instant::now();
+            let wall = now.duration_since(window.0).as_secs_f64();
+            if wall >= 0.5 {
+                let mut l = lock(&self.live);
+                l.realtime_factor = (self.sim.time() - window.1) / wall;
+                l.steps_per_second = (self.sim.step_index() - window.2) as f64 / wall;
+                drop(l);
+                window = (now, self.sim.time(), self.sim.step_index());
+            }
+            match self.mode {
+                Mode::Batch => {
+                    let done = self.sim.step_index() >= self.params.steps
+                        || (at_rest && self.params.stop_at_rest);
+                    if done {
+                        self.end(Status::Finished, None);
+                        return;
+                    }
+                }
+                Mode::Realtime => {
+                    // Sleep to the next frame; if behind, start afresh from
+                    // now instead of building a backlog.
+                    let now = Instant::now();
+                    if now < deadline {
+                        std::thread::sleep(deadline - now);
+                        deadline += frame_wall;
+                    } else {
+                        deadline = now + frame_wall;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Build and publish a frame of the current state (and record it).
+    /// Returns whether the cloth is at rest (batch recordings only).
+    fn publish(&mut self) -> bool {
+        let mut at_rest = false;
+        let (o, strain): (_, Vec<f32>) = match &mut self.recorder {
+            Some(r) => match r.record(&self.sim) {
+                Ok((o, rest)) => {
+                    at_rest = rest;
+                    (o, r.strain_energy().iter().map(|&e| e as f32).collect())
+                }
+                Err(e) => {
+                    tracing::error!("recording failed: {e:#}");
+                    self.recorder = None;
+                    let o = self.observer.observe(&self.sim);
+                    (
+                        o,
+                        self.observer
+                            .strain_energy()
+                            .iter()
+                            .map(|&e| e as f32)
+                            .collect(),
+                    )
+                }
+            },
+            None => {
+                let o = self.observer.observe(&self.sim);
+                (
+                    o,
+                    self.observer
+                        .strain_energy()
+                        .iter()
+                        .map(|&e| e as f32)
+                        .collect(),
+                )
+            }
+        };
+        let x = &self.sim.state().x;
+        let mut positions = Vec::with_capacity(3 * x.len());
+        for p in x.iter() {
+            positions.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
+        }
+        self.seq += 1;
+        let frame = Frame {
+            seq: self.seq,
+            step: o.step,
+            time: o.time,
+            positions,
+            strain_energy: strain,
+            observables: o,
+        };
+        {
+            let mut l = lock(&self.live);
+            l.step = o.step;
+            l.time = o.time;
+            l.latest = Some(o);
+        }
+        self.frames.send_replace(Some(Arc::new(frame)));
+        at_rest
+    }
+
+    fn set_status(&mut self, status: Status, reason: Option<String>) {
+        self.status = status;
+        {
+            let mut l = lock(&self.live);
+            l.status = status;
+            l.reason.clone_from(&reason);
+        }
+        let _ = self.events.send(Event::Status {
+            status,
+            step: self.sim.step_index(),
+            reason,
+        });
+    }
+
+    /// End the worker: final status, and the recording closed whole.
+    fn end(&mut self, status: Status, reason: Option<String>) {
+        if let Some(r) = self.recorder.take() {
+            let run_status = match status {
+                Status::Finished => {
+                    if self.sim.step_index() >= self.params.steps {
+                        RunStatus::Finished
+                    } else {
+                        RunStatus::AtRest
+                    }
+                }
+                Status::Diverged => RunStatus::Diverged,
+                _ => RunStatus::Interrupted,
+            };
+            let error = (status == Status::Diverged)
+                .then(|| reason.clone())
+                .flatten();
+            if let Err(e) = r.finish(&self.spec, &self.sim, run_status, error) {
+                tracing::error!("cannot finish the recording: {e:#}");
+            }
+        }
+        tracing::info!(
+            status = status.name(),
+            step = self.sim.step_index(),
+            "session ended"
+        );
+        self.set_status(status, reason);
+        // Answer whatever is still queued.
+        while let Ok(c) = self.commands.try_recv() {
+            let _ = c
+                .reply
+                .send(Err(SessionError::Ended(self.id.clone(), status.name())));
+        }
+    }
+
+    fn particle(&self, i: u32, j: u32) -> Result<usize, SessionError> {
+        let (nx, ny) = (self.params.nx, self.params.ny);
+        if i as usize >= nx {
+            return Err(SessionError::Invalid {
+                field: "i".into(),
+                message: format!("must be below nx = {nx}, got {i}"),
+            });
+        }
+        if j as usize >= ny {
+            return Err(SessionError::Invalid {
+                field: "j".into(),
+                message: format!("must be below ny = {ny}, got {j}"),
+            });
+        }
+        Ok(j as usize * nx + i as usize)
+    }
+
+    fn apply(&mut self, c: Command) {
+        let op = c.control.name();
+        let result = self.apply_control(c.control);
+        if result.is_ok() {
+            let _ = self.events.send(Event::Applied {
+                op: op.to_string(),
+                step: self.sim.step_index(),
+            });
+        }
+        let _ = c.reply.send(result.map(|()| Ack {
+            op,
+            step: self.sim.step_index(),
+            status: self.status,
+        }));
+    }
+
+    fn apply_control(&mut self, control: Control) -> Result<(), SessionError> {
+        match control {
+            Control::Pause => {
+                if self.status == Status::Running {
+                    self.set_status(Status::Paused, None);
+                }
+            }
+            Control::Resume => {
+                if self.status == Status::Paused {
+                    self.set_status(Status::Running, None);
+                }
+            }
+            Control::Reset => {
+                self.sim = Simulation::new(self.params.clone(), self.threads);
+                self.publish_pins();
+                self.publish();
+            }
+            Control::Wind {
+                velocity,
+                viscosity,
+                gusts,
+            } => {
+                for (axis, v) in velocity.iter().flatten().enumerate() {
+                    if !v.is_finite() || v.abs() > 1e4 {
+                        return Err(SessionError::Invalid {
+                            field: format!("velocity[{axis}]"),
+                            message: format!("must be finite and within +-1e4 m/s, got {v}"),
+                        });
+                    }
+                }
+                if let Some(k) = viscosity
+                    && !(k.is_finite() && (0.0..=1e6).contains(&k))
+                {
+                    return Err(SessionError::Invalid {
+                        field: "viscosity".into(),
+                        message: format!("must be between 0 and 1e6 kg/s, got {k}"),
+                    });
+                }
+                self.sim
+                    .set_wind(velocity.map(Vector3::from), viscosity, gusts);
+            }
+            Control::Pin { i, j } => {
+                let p = self.particle(i, j)?;
+                self.sim.set_pinned(p, true);
+                self.publish_pins();
+            }
+            Control::Unpin { i, j } => {
+                let p = self.particle(i, j)?;
+                self.sim.set_pinned(p, false);
+                self.publish_pins();
+            }
+            Control::Drag { i, j, target } => {
+                let p = self.particle(i, j)?;
+                if let Some(axis) = target.iter().position(|t| !t.is_finite() || t.abs() > 1e6) {
+                    return Err(SessionError::Invalid {
+                        field: format!("target[{axis}]"),
+                        message: format!("must be finite and within +-1e6 m, got {}", target[axis]),
+                    });
+                }
+                self.sim.drag(p, Vector3::from(target));
+            }
+            Control::Release { i, j } => {
+                let p = self.particle(i, j)?;
+                self.sim.release(p);
+            }
+        }
+        Ok(())
+    }
+
+    fn publish_pins(&mut self) {
+        let pinned: Vec<usize> = (0..self.sim.mesh().particles())
+            .filter(|&p| self.sim.pinned()[p])
+            .collect();
+        lock(&self.live).pinned.clone_from(&pinned);
+        let _ = self.events.send(Event::Pinned {
+            pinned,
+            step: self.sim.step_index(),
+        });
+    }
+}
