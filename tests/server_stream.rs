@@ -1,0 +1,362 @@
+//! The server end to end: REST, the WebSocket stream, live control, a slow
+//! client, deletion. A real server on 127.0.0.1:0.
+
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+
+use futures_util::{SinkExt, StreamExt};
+use serde_json::{Value, json};
+use telar::io::frame_codec;
+use telar::server::{AppState, ServerConfig, app};
+use telar::session::Limits;
+use tokio_tungstenite::tungstenite::Message;
+
+struct Server {
+    addr: SocketAddr,
+    _data: tempfile::TempDir,
+}
+
+async fn start() -> Server {
+    let data = tempfile::tempdir().expect("tempdir");
+    let config = ServerConfig {
+        addr: "127.0.0.1:0".parse().expect("addr"),
+        data_dir: data.path().to_path_buf(),
+        limits: Limits::default(),
+        allowed_origins: Vec::new(),
+    };
+    let (state, _shutdown) = AppState::new(&config);
+    std::mem::forget(_shutdown);
+    let listener = tokio::net::TcpListener::bind(config.addr)
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("addr");
+    tokio::spawn(async move { axum::serve(listener, app(state)).await });
+    Server { addr, _data: data }
+}
+
+fn spec(nx: u32) -> Value {
+    json!({
+        "version": 1,
+        "grid": { "nx": nx, "ny": nx, "spacing": 0.1, "orientation": "vertical" },
+        "springs": { "topology": 8, "stiffness": 2000 },
+        "damping": 0.5,
+        "pins": { "preset": "top_edge" },
+        "integrator": { "method": "beeman", "dt": 1e-3 },
+        "run": { "duration": 100.0, "record_interval": 0.01 }
+    })
+}
+
+async fn create(client: &reqwest::Client, base: &str, body: Value) -> Value {
+    let r = client
+        .post(format!("{base}/api/v1/sessions"))
+        .json(&body)
+        .send()
+        .await
+        .expect("post");
+    assert_eq!(r.status(), 201, "{:?}", r.text().await);
+    r.json().await.expect("json")
+}
+
+type Ws =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+
+async fn connect(addr: SocketAddr, id: &str) -> Ws {
+    let (ws, _) =
+        tokio_tungstenite::connect_async(format!("ws://{addr}/api/v1/sessions/{id}/stream"))
+            .await
+            .expect("connect");
+    ws
+}
+
+/// The next message that satisfies `want`, within `limit`.
+async fn next_matching<F: FnMut(&Message) -> bool>(
+    ws: &mut Ws,
+    limit: Duration,
+    mut want: F,
+) -> Message {
+    let deadline = Instant::now() + limit;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let msg = tokio::time::timeout(left, ws.next())
+            .await
+            .expect("a message in time")
+            .expect("stream open")
+            .expect("a message");
+        if want(&msg) {
+            return msg;
+        }
+    }
+}
+
+fn json_of(m: &Message) -> Option<Value> {
+    match m {
+        Message::Text(t) => serde_json::from_str(t.as_str()).ok(),
+        _ => None,
+    }
+}
+
+fn is_type(m: &Message, t: &str) -> bool {
+    json_of(m).is_some_and(|v| v["type"] == t)
+}
+
+async fn next_frame(ws: &mut Ws) -> frame_codec::Decoded {
+    let m = next_matching(ws, Duration::from_secs(10), |m| {
+        matches!(m, Message::Binary(_))
+    })
+    .await;
+    let Message::Binary(b) = m else {
+        unreachable!()
+    };
+    frame_codec::decode(&b).expect("a valid frame")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_session_streams_frames_and_obeys_live_control_until_deleted() {
+    let server = start().await;
+    let base = format!("http://{}", server.addr);
+    let client = reqwest::Client::new();
+    let s = create(
+        &client,
+        &base,
+        json!({ "spec": spec(6), "mode": "realtime", "speed": 1.0, "fps": 60 }),
+    )
+    .await;
+    let id = s["id"].as_str().expect("id").to_string();
+    assert_eq!(s["particles"], 36);
+
+    let mut ws = connect(server.addr, &id).await;
+    let hello =
+        json_of(&next_matching(&mut ws, Duration::from_secs(5), |m| is_type(m, "hello")).await)
+            .expect("hello");
+    assert_eq!(hello["protocol"], 1);
+    assert_eq!(hello["grid"], json!({ "nx": 6, "ny": 6 }));
+    assert_eq!(
+        hello["triangles"].as_array().map(Vec::len),
+        Some(2 * 5 * 5 * 3)
+    );
+    assert_eq!(hello["pinned"], json!([0, 1, 2, 3, 4, 5]));
+
+    // Frames decode to 36 particles with advancing steps.
+    let f1 = next_frame(&mut ws).await;
+    let f2 = next_frame(&mut ws).await;
+    assert_eq!(f1.count, 36);
+    assert_eq!(f1.positions.as_ref().map(Vec::len), Some(108));
+    assert_eq!(f1.strain_energy.as_ref().map(Vec::len), Some(36));
+    assert!(f2.step > f1.step, "{} then {}", f1.step, f2.step);
+
+    // Wind over the socket: acknowledged with a step; the cloth moves along +z.
+    ws.send(Message::Text(
+        json!({ "type": "control", "id": 7, "control": { "op": "wind", "velocity": [0.0, 0.0, 5.0], "viscosity": 3.0 } })
+            .to_string()
+            .into(),
+    ))
+    .await
+    .expect("send");
+    let ack = json_of(&next_matching(&mut ws, Duration::from_secs(5), |m| is_type(m, "ack")).await)
+        .expect("ack");
+    assert_eq!(ack["op"], "wind");
+    assert_eq!(ack["id"], 7);
+    let wind_step = ack["step"].as_u64().expect("step");
+    let mut pushed = false;
+    for _ in 0..200 {
+        let f = next_frame(&mut ws).await;
+        if f.step <= wind_step {
+            continue;
+        }
+        let p = f.positions.expect("positions");
+        let mean_z: f32 = p.chunks_exact(3).map(|c| c[2]).sum::<f32>() / 36.0;
+        if mean_z > 0.005 {
+            pushed = true;
+            break;
+        }
+    }
+    assert!(pushed, "the wind pushed the cloth along +z");
+
+    // Pin the bottom corner over REST: acknowledged, announced, and held.
+    let r = client
+        .post(format!("{base}/api/v1/sessions/{id}/pins"))
+        .json(&json!({ "i": 5, "j": 5 }))
+        .send()
+        .await
+        .expect("pin");
+    assert_eq!(r.status(), 200);
+    let ack: Value = r.json().await.expect("json");
+    assert_eq!(ack["op"], "pin");
+    let pin_step = ack["step"].as_u64().expect("step");
+    let pinned =
+        json_of(&next_matching(&mut ws, Duration::from_secs(5), |m| is_type(m, "pinned")).await)
+            .expect("pinned");
+    assert!(
+        pinned["pinned"]
+            .as_array()
+            .expect("list")
+            .contains(&json!(35))
+    );
+    let mut held = None;
+    for _ in 0..5 {
+        let f = next_frame(&mut ws).await;
+        if f.step > pin_step {
+            let p = f.positions.expect("positions");
+            let at = [p[105], p[106], p[107]];
+            if let Some(prev) = held {
+                assert_eq!(prev, at, "a pinned particle does not move");
+            }
+            held = Some(at);
+        }
+    }
+    assert!(held.is_some());
+
+    // Pause: steps stop advancing; resume: they go on.
+    let r = client
+        .post(format!("{base}/api/v1/sessions/{id}/pause"))
+        .send()
+        .await
+        .expect("pause");
+    assert_eq!(r.status(), 200);
+    let paused_at: Value = r.json().await.expect("json");
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let info: Value = client
+        .get(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(info["status"], "paused");
+    assert_eq!(info["step"], paused_at["step"]);
+    let r = client
+        .post(format!("{base}/api/v1/sessions/{id}/resume"))
+        .send()
+        .await
+        .expect("resume");
+    assert_eq!(r.status(), 200);
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let info: Value = client
+        .get(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(info["status"], "running");
+    assert!(info["step"].as_u64() > paused_at["step"].as_u64());
+
+    // The latest frame as JSON.
+    let frame: Value = client
+        .get(format!("{base}/api/v1/sessions/{id}/frame"))
+        .send()
+        .await
+        .expect("frame")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(frame["positions"].as_array().map(Vec::len), Some(36));
+
+    // Delete: the socket closes cleanly with 1000.
+    let r = client
+        .delete(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("delete");
+    assert_eq!(r.status(), 200);
+    let close = next_matching(&mut ws, Duration::from_secs(5), |m| {
+        matches!(m, Message::Close(_))
+    })
+    .await;
+    let Message::Close(Some(frame)) = close else {
+        panic!("a close frame with a code")
+    };
+    assert_eq!(u16::from(frame.code), 1000);
+    let r = client
+        .get(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("get");
+    assert_eq!(r.status(), 404);
+}
+
+/// Frames per second a reader gets over `secs`.
+async fn read_rate(ws: &mut Ws, secs: f64) -> f64 {
+    let start = Instant::now();
+    let mut n = 0u32;
+    while start.elapsed().as_secs_f64() < secs {
+        if let Ok(Some(Ok(Message::Binary(_)))) =
+            tokio::time::timeout(Duration::from_millis(200), ws.next()).await
+        {
+            n += 1;
+        }
+    }
+    f64::from(n) / start.elapsed().as_secs_f64()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_client() {
+    let server = start().await;
+    let base = format!("http://{}", server.addr);
+    let client = reqwest::Client::new();
+    let s = create(
+        &client,
+        &base,
+        json!({ "spec": spec(24), "mode": "realtime", "speed": 0.5, "fps": 30 }),
+    )
+    .await;
+    let id = s["id"].as_str().expect("id").to_string();
+
+    let mut reader = connect(server.addr, &id).await;
+    let _ = read_rate(&mut reader, 0.5).await;
+    let alone = read_rate(&mut reader, 2.0).await;
+    let steps_alone: Value = client
+        .get(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+
+    // A second client connects and never reads.
+    let stalled = connect(server.addr, &id).await;
+    // Drain what queued for the reader while it was connecting the other,
+    // then measure.
+    let _ = read_rate(&mut reader, 1.0).await;
+    let with_stalled = read_rate(&mut reader, 3.0).await;
+    let info: Value = client
+        .get(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert!(
+        (with_stalled - alone).abs() <= 0.1 * alone,
+        "reader: {alone:.1} frames/s alone, {with_stalled:.1} with a stalled client"
+    );
+    let (f0, f1) = (
+        steps_alone["realtime_factor"].as_f64().expect("factor"),
+        info["realtime_factor"].as_f64().expect("factor"),
+    );
+    assert!(
+        (f1 - f0).abs() <= 0.1 * f0,
+        "realtime factor {f0} alone, {f1} with a stalled client"
+    );
+    assert_eq!(info["clients"], 2);
+    // Memory stays bounded: the stalled client holds at most what the
+    // socket buffers; the session keeps only the latest frame.
+    let metrics = client
+        .get(format!("{base}/metrics"))
+        .send()
+        .await
+        .expect("metrics")
+        .text()
+        .await
+        .expect("text");
+    assert!(metrics.contains("telar_websocket_clients 2"), "{metrics}");
+    drop(stalled);
+    let _ = client
+        .delete(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await;
+}
