@@ -1,6 +1,7 @@
 //! The `telar` command line: `serve`, `run`, `validate`, `bench`.
 
 mod bench;
+mod load;
 mod run;
 mod serve;
 
@@ -51,6 +52,9 @@ pub fn init_tracing(format: LogFormat, default_level: &str) {
 pub enum Command {
     /// Serve the REST API, the WebSocket stream and the viewer.
     Serve(serve::ServeArgs),
+    /// Load benchmark: realtime sessions with WebSocket clients, measured
+    /// from the clients.
+    Load(load::LoadArgs),
     /// Run a spec to its end: trajectory.xyz, series.csv, summary.json.
     Run {
         /// The cloth spec (JSON).
@@ -105,6 +109,7 @@ pub fn main(cli: Cli) -> ExitCode {
     init_tracing(cli.log_format, level);
     match cli.command {
         Command::Serve(args) => serve::serve(args),
+        Command::Load(args) => load::load(args),
         Command::Run {
             spec,
             out,

@@ -122,6 +122,7 @@ pub struct Observer {
     strain_energy: Vec<f64>,
     internal: Vec<Vector3<f64>>,
     normals: Field3,
+    cells: wind::CellNormals,
 }
 
 impl Observer {
@@ -130,6 +131,7 @@ impl Observer {
             strain_energy: vec![0.0; mesh.particles()],
             internal: vec![Vector3::zeros(); mesh.particles()],
             normals: Field3::zeros(mesh.nx, mesh.ny),
+            cells: wind::CellNormals::new(mesh.nx, mesh.ny),
         }
     }
 
@@ -172,7 +174,7 @@ impl Observer {
             max_strain = max_strain.max(l / sp.rest[s] - 1.0);
         }
         if f.has_wind() {
-            wind::compute_normals(x, &mesh.triangles, &mut self.normals);
+            wind::compute_normals(x, &mut self.cells, &mut self.normals, mesh.ny.max(1));
         }
         let (mut kinetic, mut gravitational) = (0.0, 0.0);
         let (mut internal, mut external, mut reaction) =

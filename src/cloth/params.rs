@@ -378,20 +378,46 @@ impl Params {
 
 /// Parse JSON text into a [`ClothSpec`]; errors name the field path.
 pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
-    parse_json(text)
+    parse_json(text, "spec")
 }
 
-/// Parse JSON text into any serde type, with errors that name the field
-/// path (`spec` for the document itself) and say what is wrong in words.
-pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecError> {
+/// Parse a JSON object into any serde type, with errors that name the
+/// field path (`root` for the document itself) and say what is wrong in
+/// words. The document must be an object, and no array may hold an object
+/// (serde would otherwise read a struct from an array, field by field).
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, root: &str) -> Result<T, SpecError> {
     if text.trim().is_empty() {
-        return Err(SpecError::one("spec", "is empty: expected a JSON object").syntax());
+        return Err(SpecError::one(root, "is empty: expected a JSON object").syntax());
+    }
+    if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
+        if !value.is_object() {
+            return Err(SpecError::one(root, "must be a JSON object"));
+        }
+        if let Some((path, n)) = object_in_array(&value, String::new()) {
+            return Err(SpecError::one(
+                if path.is_empty() {
+                    root.to_string()
+                } else {
+                    path
+                },
+                format!(
+                    "is an array with an object at [{n}]: where an object is expected write \
+                     one, and arrays hold only numbers or arrays of numbers"
+                ),
+            ));
+        }
     }
     let mut de = serde_json::Deserializer::from_str(text);
     let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = e.path().to_string();
+        // serde_path_to_error writes `?` for a segment it cannot name.
+        let path = e.path().to_string().replace(".?", "");
+        let path = if path == "?" { ".".to_string() } else { path };
         let inner = e.inner();
-        let at = format!("at line {} column {}", inner.line(), inner.column());
+        let at = if inner.line() == 0 {
+            "in the message".to_string()
+        } else {
+            format!("at line {} column {}", inner.line(), inner.column())
+        };
         let raw = inner.to_string();
         // serde_json appends the position; we say it our way.
         let what = raw.split(" at line ").next().unwrap_or(&raw).to_string();
@@ -402,7 +428,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecE
                 format!("{path}.{name}")
             }
         };
-        let field = if path == "." || path.is_empty() { "spec".to_string() } else { path.clone() };
+        let field = if path == "." || path.is_empty() { root.to_string() } else { path.clone() };
         let named = |prefix: &str| {
             what.strip_prefix(prefix)
                 .and_then(|rest| rest.split('`').next())
@@ -414,7 +440,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecE
         if let Some(name) = named("unknown field `") {
             let expected = what.split(", expected ").nth(1).unwrap_or("no other field");
             // The path already ends at the unknown field.
-            let name = if field == "spec" { name } else { field.clone() };
+            let name = if path == "." || path.is_empty() { name } else { field.clone() };
             return SpecError::one(
                 name,
                 format!("is not a field of this spec; expected {expected} ({at})"),
@@ -431,7 +457,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecE
             serde_json::error::Category::Syntax if what == "number out of range" => {
                 format!("the number is out of range of a 64-bit float; values must be finite ({at})")
             }
-            serde_json::error::Category::Syntax if what == "expected value" && field != "spec" => {
+            serde_json::error::Category::Syntax if what == "expected value" && field != root => {
                 format!("expected a JSON value; JSON has no NaN or Infinity, numbers must be finite ({at})")
             }
             serde_json::error::Category::Syntax => {
@@ -444,7 +470,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecE
     })?;
     de.end().map_err(|e| {
         SpecError::one(
-            "spec",
+            root,
             format!(
                 "unexpected text after the JSON object at line {} column {}",
                 e.line(),
@@ -454,6 +480,28 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecE
         .syntax()
     })?;
     Ok(value)
+}
+
+/// The first array that holds an object: its path and the object's index.
+fn object_in_array(v: &serde_json::Value, path: String) -> Option<(String, usize)> {
+    match v {
+        serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            object_in_array(x, p)
+        }),
+        serde_json::Value::Array(a) => a.iter().enumerate().find_map(|(n, x)| {
+            if x.is_object() {
+                Some((path.clone(), n))
+            } else {
+                object_in_array(x, format!("{path}[{n}]"))
+            }
+        }),
+        _ => None,
+    }
 }
 
 /// An explicit integrator's stable step for this cloth, with its derivation.

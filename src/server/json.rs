@@ -9,6 +9,10 @@ use serde::de::DeserializeOwned;
 use super::ApiError;
 use crate::cloth::params::parse_json;
 
+/// The body limit, for error messages (set by `server::app`).
+#[derive(Debug, Clone, Copy)]
+pub struct BodyLimit(pub usize);
+
 /// `Json<T>` with telar's errors: 415 without a JSON content type, 413 past
 /// the body limit, 400 for text that is not JSON, 422 for JSON of the wrong
 /// shape (with the field path).
@@ -34,7 +38,18 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
                 "the body must be JSON, sent with Content-Type: application/json",
             ));
         }
-        let bytes = Bytes::from_request(req, state).await?;
+        let limit = req.extensions().get::<BodyLimit>().map(|l| l.0);
+        let bytes = Bytes::from_request(req, state).await.map_err(|r| {
+            let e = ApiError::from(r);
+            match (e.status, limit) {
+                (StatusCode::PAYLOAD_TOO_LARGE, Some(n)) => ApiError::new(
+                    StatusCode::PAYLOAD_TOO_LARGE,
+                    "body_too_large",
+                    format!("the request body is larger than this server's limit of {n} bytes (--max-body-bytes)"),
+                ),
+                _ => e,
+            }
+        })?;
         let text = std::str::from_utf8(&bytes).map_err(|e| {
             ApiError::new(
                 StatusCode::BAD_REQUEST,
@@ -48,13 +63,9 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
 
 /// Parse a JSON body (also used for WebSocket messages).
 pub fn parse_body<T: DeserializeOwned>(text: &str) -> Result<T, ApiError> {
-    parse_json(text).map_err(|e| {
+    parse_json(text, "body").map_err(|e| {
         let first = e.first();
-        let field = if first.field == "spec" {
-            "body".to_string()
-        } else {
-            first.field.clone()
-        };
+        let field = first.field.clone();
         let message = format!("{field}: {}", first.message);
         if e.syntax {
             ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", message).with_field(field)

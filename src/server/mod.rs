@@ -59,6 +59,7 @@ pub fn app(state: AppState) -> Router {
     let limit = state.registry.limits.max_body_bytes;
     routes::router()
         .layer(DefaultBodyLimit::max(limit))
+        .layer(axum::Extension(json::BodyLimit(limit)))
         .with_state(state)
 }
 

@@ -57,6 +57,13 @@ pub fn router() -> Router<AppState> {
         r = r.route(path, handler);
     }
     r.fallback(|| async { ApiError::not_found("no such route") })
+        .method_not_allowed_fallback(|| async {
+            ApiError::new(
+                StatusCode::METHOD_NOT_ALLOWED,
+                "method_not_allowed",
+                "this route does not take that method",
+            )
+        })
 }
 
 fn session(state: &AppState, id: &str) -> Result<Arc<Session>, ApiError> {

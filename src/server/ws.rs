@@ -25,6 +25,8 @@ pub const PROTOCOL: u32 = 1;
 const CLOSE_GOING_AWAY: u16 = 1001;
 /// Close code when the session has ended or was deleted.
 const CLOSE_NORMAL: u16 = 1000;
+/// Close code for a client message over the size limit.
+const CLOSE_TOO_BIG: u16 = 1009;
 
 /// What a client may subscribe to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -35,26 +37,58 @@ enum FieldName {
     Observables,
 }
 
-/// Messages from a client.
+/// `{"type": "subscribe", ...}`: which frames to receive: every n-th, at
+/// most `max_fps` a second, with these fields.
 #[derive(Debug, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
+struct SubscribeMessage {
+    #[serde(rename = "type")]
+    _type: String,
+    #[serde(default)]
+    every: Option<u32>,
+    #[serde(default)]
+    max_fps: Option<f64>,
+    #[serde(default)]
+    fields: Option<Vec<FieldName>>,
+}
+
+/// `{"type": "control", "id": ..., "control": {...}}`: a control operation;
+/// the answer echoes `id`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControlMessage {
+    #[serde(rename = "type")]
+    _type: String,
+    #[serde(default)]
+    id: Option<Value>,
+    control: Control,
+}
+
+/// Messages from a client.
+#[derive(Debug)]
 enum ClientMessage {
-    /// Which frames to receive: every n-th, at most `max_fps` a second,
-    /// with these fields.
-    Subscribe {
-        #[serde(default)]
-        every: Option<u32>,
-        #[serde(default)]
-        max_fps: Option<f64>,
-        #[serde(default)]
-        fields: Option<Vec<FieldName>>,
-    },
-    /// A control operation; the answer echoes `id`.
-    Control {
-        #[serde(default)]
-        id: Option<Value>,
-        control: Control,
-    },
+    Subscribe(SubscribeMessage),
+    Control(ControlMessage),
+}
+
+/// Parse a client message: its `type` first, then the message as that type
+/// (so errors keep their field path and position).
+fn parse_client_message(text: &str) -> Result<ClientMessage, ApiError> {
+    let head: serde_json::Map<String, Value> = parse_body(text)?;
+    let invalid = |message: String| {
+        ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_body", message).with_field("type")
+    };
+    match head.get("type") {
+        Some(Value::String(t)) if t == "subscribe" => {
+            parse_body(text).map(ClientMessage::Subscribe)
+        }
+        Some(Value::String(t)) if t == "control" => parse_body(text).map(ClientMessage::Control),
+        Some(Value::String(t)) => Err(invalid(format!(
+            "type: unknown message type {t:?}; expected \"subscribe\" or \"control\""
+        ))),
+        Some(other) => Err(invalid(format!("type: must be a string, got {other}"))),
+        None => Err(invalid("type: is required but missing".into())),
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -145,7 +179,9 @@ pub async fn stream(
         .into_response();
     }
     session.touch();
-    let max = state.registry.limits.max_ws_message_bytes;
+    // The protocol layer takes up to 4x the limit so that a message over the
+    // limit gets a proper close (1009) from `client`, not a dropped socket.
+    let max = state.registry.limits.max_ws_message_bytes.saturating_mul(4);
     upgrade
         .max_message_size(max)
         .max_frame_size(max)
@@ -264,6 +300,17 @@ async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
             }
             incoming = rx.next() => {
                 let Some(Ok(msg)) = incoming else { return };
+                let limit = state.registry.limits.max_ws_message_bytes;
+                let size = match &msg {
+                    Message::Text(t) => t.len(),
+                    Message::Binary(b) => b.len(),
+                    _ => 0,
+                };
+                if size > limit {
+                    let reason = format!("message of {size} bytes is over the limit of {limit}");
+                    let _ = tx.send(Message::Close(Some(CloseFrame { code: CLOSE_TOO_BIG, reason: reason.into() }))).await;
+                    return;
+                }
                 let reply = match msg {
                     Message::Text(t) => handle_text(&session, &mut sub, t.as_str()).await,
                     Message::Binary(_) => Some(error_message(&ApiError::new(StatusCode::BAD_REQUEST, "binary_not_accepted", "send JSON text messages"), None)),
@@ -312,16 +359,17 @@ where
 }
 
 async fn handle_text(session: &Session, sub: &mut Subscription, t: &str) -> Option<Message> {
-    let msg: ClientMessage = match parse_body(t) {
+    let msg = match parse_client_message(t) {
         Ok(m) => m,
         Err(e) => return Some(error_message(&e, None)),
     };
     match msg {
-        ClientMessage::Subscribe {
+        ClientMessage::Subscribe(SubscribeMessage {
             every,
             max_fps,
             fields,
-        } => {
+            ..
+        }) => {
             if let Some(n) = every {
                 if n == 0 {
                     let e = ApiError::new(
@@ -368,16 +416,17 @@ async fn handle_text(session: &Session, sub: &mut Subscription, t: &str) -> Opti
                 "fields": names,
             })))
         }
-        ClientMessage::Control { id, control } => match session.control(control).await {
-            Ok(ack) => {
-                let mut v =
-                    json!({ "type": "ack", "op": ack.op, "step": ack.step, "status": ack.status });
-                if let Some(id) = id {
-                    v["id"] = id;
+        ClientMessage::Control(ControlMessage { id, control, .. }) => {
+            match session.control(control).await {
+                Ok(ack) => {
+                    let mut v = json!({ "type": "ack", "op": ack.op, "step": ack.step, "status": ack.status });
+                    if let Some(id) = id {
+                        v["id"] = id;
+                    }
+                    Some(text(&v))
                 }
-                Some(text(&v))
+                Err(e) => Some(error_message(&ApiError::from(e), id.as_ref())),
             }
-            Err(e) => Some(error_message(&ApiError::from(e), id.as_ref())),
-        },
+        }
     }
 }

@@ -17,6 +17,11 @@ pub struct Frame {
     /// Per-particle elastic energy, J.
     pub strain_energy: Vec<f32>,
     pub observables: Observables,
+    /// The binary frame with positions and strain energy, encoded once for
+    /// every client (`io::frame_codec`).
+    pub encoded: bytes::Bytes,
+    /// The `observables` JSON message, encoded once for every client.
+    pub observables_json: String,
 }
 
 /// A session's lifecycle state.

@@ -135,6 +135,7 @@ impl Worker {
         let frame_wall = Duration::from_secs_f64(1.0 / self.fps);
         let mut deadline = Instant::now() + frame_wall;
         let mut window = (Instant::now(), self.sim.time(), self.sim.step_index());
+        let mut carry = 0.0f64;
         loop {
             if self.stop.load(Ordering::Acquire) {
                 self.end(Status::Stopped, Some("stopped".into()));
@@ -161,7 +162,14 @@ impl Worker {
                 continue;
             }
             let steps = match self.mode {
-                Mode::Realtime => ((self.speed / self.fps / self.params.dt).round() as u64).max(1),
+                Mode::Realtime => {
+                    // Simulated time owed this frame, with the fraction of a
+                    // step left over from the last one, so the rate is exact.
+                    let owed = self.speed / self.fps + carry;
+                    let n = (owed / self.params.dt).floor().max(0.0);
+                    carry = owed - n * self.params.dt;
+                    n as u64
+                }
                 Mode::Batch => self
                     .params
                     .record_every
@@ -255,6 +263,15 @@ impl Worker {
             positions.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
         }
         self.seq += 1;
+        let encoded = crate::io::frame_codec::encode(
+            o.step,
+            o.time,
+            &positions,
+            &strain,
+            crate::io::frame_codec::POSITIONS | crate::io::frame_codec::STRAIN_ENERGY,
+        );
+        let mut obs = serde_json::to_value(o).unwrap_or(serde_json::Value::Null);
+        obs["type"] = serde_json::json!("observables");
         let frame = Frame {
             seq: self.seq,
             step: o.step,
@@ -262,6 +279,8 @@ impl Worker {
             positions,
             strain_energy: strain,
             observables: o,
+            encoded: encoded.into(),
+            observables_json: obs.to_string(),
         };
         {
             let mut l = lock(&self.live);

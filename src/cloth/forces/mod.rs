@@ -39,6 +39,7 @@ pub struct ForceModel {
     pub triangles: Vec<[u32; 3]>,
     /// Unit normals at the positions of the last [`ForceModel::prepare`].
     pub normals: Field3,
+    cells: wind::CellNormals,
     pub split: Split,
     /// The springs as evaluated: once each, from their forward end.
     pub forward: springs::ForwardStencil,
@@ -82,6 +83,7 @@ impl ForceModel {
             wind: p.wind_velocity,
             triangles: mesh.triangles.clone(),
             normals: Field3::zeros(mesh.nx, mesh.ny),
+            cells: wind::CellNormals::new(mesh.nx, mesh.ny),
             split,
             forward,
             scratch,
@@ -97,7 +99,7 @@ impl ForceModel {
     /// Compute what depends on all positions (normals) for evaluations at `x`.
     pub fn prepare(&mut self, x: &Field3) {
         if self.has_wind() {
-            wind::compute_normals(x, &self.triangles, &mut self.normals);
+            wind::compute_normals(x, &mut self.cells, &mut self.normals, self.split.rows);
         }
     }
 

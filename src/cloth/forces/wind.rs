@@ -8,35 +8,123 @@
 
 use nalgebra::Vector3;
 
+use rayon::prelude::*;
+
 use crate::cloth::state::{Field3, split_row_mut};
 
-/// Per-particle unit normals of the current positions into `normals`.
-pub fn compute_normals(x: &Field3, triangles: &[[u32; 3]], normals: &mut Field3) {
-    normals.fill_zero();
-    for t in triangles {
-        let [a, b, c] = t.map(|p| p as usize);
-        let (xa, xb, xc) = (x.get(a), x.get(b), x.get(c));
-        let n = (xb - xa).cross(&(xc - xa));
-        let len = n.norm();
-        if len > 0.0 {
-            let n = n / len;
-            for p in [a, b, c] {
-                normals.set(p, normals.get(p) + n);
-            }
+/// Unit normals of the two triangles of every grid cell, `(i, j)` to
+/// `(i + 1, j + 1)`: `t1` of `(p00, p01, p11)`, `t2` of `(p00, p11, p10)`
+/// (as `mesh` orders them), stored at the cell's lower corner `(i, j)`.
+#[derive(Debug, Clone)]
+pub struct CellNormals {
+    t1: Field3,
+    t2: Field3,
+}
+
+impl CellNormals {
+    pub fn new(nx: usize, ny: usize) -> Self {
+        Self {
+            t1: Field3::zeros(nx, ny),
+            t2: Field3::zeros(nx, ny),
         }
     }
-    let nx = normals.nx();
-    for block in normals.flat_mut().chunks_mut(3 * nx) {
-        let [nxs, nys, nzs] = split_row_mut(block, nx);
-        for ((a, b), c) in nxs.iter_mut().zip(nys.iter_mut()).zip(nzs.iter_mut()) {
-            let len = (*a * *a + *b * *b + *c * *c).sqrt();
-            if len > 0.0 {
-                *a /= len;
-                *b /= len;
-                *c /= len;
-            }
-        }
+}
+
+/// `(b - a) x (c - a)` normalised (left as is when zero), exactly as
+/// nalgebra's `cross`, `norm` and division compute it.
+#[inline(always)]
+fn unit_normal(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
+    let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+    let n = [
+        u[1] * v[2] - u[2] * v[1],
+        u[2] * v[0] - u[0] * v[2],
+        u[0] * v[1] - u[1] * v[0],
+    ];
+    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    if len > 0.0 {
+        [n[0] / len, n[1] / len, n[2] / len]
+    } else {
+        [0.0; 3]
     }
+}
+
+/// Per-particle unit normals of the current positions into `normals`: the
+/// normalised sum of the unit normals of the (up to six) triangles that
+/// touch each particle, added in the order of the mesh's triangle list.
+/// Both passes go row by row in parallel; the result does not depend on
+/// the split.
+pub fn compute_normals(x: &Field3, cells: &mut CellNormals, normals: &mut Field3, min_rows: usize) {
+    let (nx, ny) = (x.nx(), x.ny());
+    let len = x.row_len();
+    let at = |row: [&[f64]; 3], i: usize| [row[0][i], row[1][i], row[2][i]];
+    // Triangle normals, cell row by cell row.
+    cells
+        .t1
+        .flat_mut()
+        .par_chunks_mut(len)
+        .zip(cells.t2.flat_mut().par_chunks_mut(len))
+        .with_min_len(min_rows)
+        .enumerate()
+        .for_each(|(j, (b1, b2))| {
+            if j + 1 >= ny {
+                return;
+            }
+            let (r0, r1) = (x.row(j), x.row(j + 1));
+            let [ax, ay, az] = split_row_mut(b1, nx);
+            let [bx, by, bz] = split_row_mut(b2, nx);
+            for i in 0..nx.saturating_sub(1) {
+                let (p00, p10, p01, p11) = (at(r0, i), at(r0, i + 1), at(r1, i), at(r1, i + 1));
+                let n1 = unit_normal(p00, p01, p11);
+                let n2 = unit_normal(p00, p11, p10);
+                (ax[i], ay[i], az[i]) = (n1[0], n1[1], n1[2]);
+                (bx[i], by[i], bz[i]) = (n2[0], n2[1], n2[2]);
+            }
+        });
+    let (t1, t2) = (&cells.t1, &cells.t2);
+    normals
+        .flat_mut()
+        .par_chunks_mut(len)
+        .with_min_len(min_rows)
+        .enumerate()
+        .for_each(|(j, block)| {
+            let [ox, oy, oz] = split_row_mut(block, nx);
+            for i in 0..nx {
+                let mut n = [0.0f64; 3];
+                let mut add = |m: [f64; 3]| {
+                    n[0] += m[0];
+                    n[1] += m[1];
+                    n[2] += m[2];
+                };
+                // Cells in the mesh's order: (i-1, j-1), (i, j-1), (i-1, j), (i, j).
+                let (left, right) = (i >= 1, i + 1 < nx);
+                if j >= 1 {
+                    let (c1, c2) = (t1.row(j - 1), t2.row(j - 1));
+                    if left {
+                        add(at(c1, i - 1)); // as p11
+                        add(at(c2, i - 1)); // as p11
+                    }
+                    if right {
+                        add(at(c1, i)); // as p01
+                    }
+                }
+                if j + 1 < ny {
+                    let (c1, c2) = (t1.row(j), t2.row(j));
+                    if left {
+                        add(at(c2, i - 1)); // as p10
+                    }
+                    if right {
+                        add(at(c1, i)); // as p00
+                        add(at(c2, i)); // as p00
+                    }
+                }
+                let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                if l > 0.0 {
+                    n = [n[0] / l, n[1] / l, n[2] / l];
+                }
+                (ox[i], oy[i], oz[i]) = (n[0], n[1], n[2]);
+            }
+        });
 }
 
 /// Add the viscous fluid force on one row.

@@ -1,0 +1,1799 @@
+openapi: 3.1.0
+
+info:
+  title: telar
+  version: 0.1.0
+  summary: A mass-spring cloth simulation server (Provot 1995).
+  description: |
+    `telar serve` runs cloth simulations as **sessions**. Each session owns
+    one cloth, described by a [cloth spec](#/components/schemas/ClothSpec),
+    and steps it on its own worker thread. A client creates a session with
+    `POST /api/v1/sessions`, watches it over the WebSocket stream
+    `GET /api/v1/sessions/{id}/stream` (the protocol is in
+    [`api/stream.md`](stream.md)), changes it while it runs (pause, resume,
+    reset, wind, pins, drag) and deletes it when done.
+
+    **Two modes.** A `realtime` session is paced to the wall clock: every
+    `1 / fps` s of wall time it advances `speed / fps` s of simulated time
+    (in whole steps of `dt`) and publishes a frame; it runs until it is deleted, diverges,
+    goes idle or the server shuts down (`run.duration` does not end it). A
+    `batch` session steps as fast as it can, publishes a frame every
+    `run.record_interval` s of simulated time, and ends as `finished` after
+    `run.duration` (or earlier, when recorded with `run.stop_at_rest`, once
+    the cloth is at rest). Only a batch session may `record` its run to
+    `trajectory.xyz`, `series.csv` and `summary.json`, downloadable from
+    `/api/v1/sessions/{id}/files/{name}`.
+
+    **Units** are SI throughout: metres, seconds, kilograms, newtons (N),
+    joules (J), N/m for stiffness, kg/s for damping and viscosity.
+
+    **Grid indices.** Particle `(i, j)` is column `i` (0 to `nx - 1`) and row
+    `j` (0 to `ny - 1`); its flat index, used in `pinned` lists, `triangles`
+    and the binary frame, is `j * nx + i`.
+
+    **Errors.** Every error (except 405, below) has one JSON shape,
+    [`Error`](#/components/schemas/Error):
+    `{"error": {"code": "...", "message": "...", "field": "..."}}`.
+    `code` is stable and meant for programs; `message` is for people and
+    may change; `field`, when present, names the offending field by its
+    path (`spec.grid.nx`, `velocity[2]`, `i`). The codes and their statuses:
+
+    | status | code | when |
+    |---|---|---|
+    | 400 | `malformed_json` | the body is not JSON (syntax error, empty, not UTF-8, text after the object) |
+    | 400 | `bad_body` | the body could not be read |
+    | 400 | `bad_path` | a path segment is not what it must be (`{i}` or `{j}` not an integer of 0 or more) |
+    | 400 | `not_websocket` | the stream route was asked without a WebSocket upgrade |
+    | 403 | `forbidden_origin` | a browser origin that may not open the stream |
+    | 404 | `not_found` | no such session, file or route |
+    | 409 | `session_ended` | a control operation sent to a session that has ended |
+    | 409 | `not_ready` | `summary.json` asked for before the session has ended |
+    | 413 | `body_too_large` | the body is over the server's limit (1 MiB by default) |
+    | 415 | `unsupported_media_type` | a body sent without `Content-Type: application/json` |
+    | 422 | `invalid_body` | JSON of the wrong shape: unknown field, missing field, wrong type |
+    | 422 | `invalid_spec` | a cloth spec that breaks a rule; the message lists every problem, `field` names the first |
+    | 422 | `invalid_value` | a value out of its range (`speed`, `fps`, `threads`, `record`, a grid index, a wind or drag value) or over a per-session limit |
+    | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session; also a new session while the server shuts down |
+    | 429 | `busy` | a session has too many control operations waiting (64) |
+    | 503 | `unavailable` | a session did not answer a control operation within 10 s |
+    | 503 | `shutting_down` | `/readyz` while the server shuts down |
+
+    A request with a method that a path does not take (`PUT /api/v1/sessions`)
+    is answered `405 Method Not Allowed` with an empty body and an `Allow`
+    header, by the HTTP framework.
+
+    **Bodies** are checked in this order: content type (415), size (413),
+    JSON syntax (400), shape (422 `invalid_body`); only then the session
+    (404, 409) and the values (422 `invalid_spec` or `invalid_value`).
+    Unknown fields are refused everywhere, so a typo is an error, not a
+    silent default.
+
+    **Limits.** Every limit is a flag of `telar serve` and an environment
+    variable:
+
+    | limit | flag | variable | default |
+    |---|---|---|---|
+    | sessions alive at once (running, paused, or ended and not deleted) | `--max-sessions` | `TELAR_MAX_SESSIONS` | 32 |
+    | particles in one session | `--max-particles` | `TELAR_MAX_PARTICLES` | 65 536 |
+    | particles over all sessions | `--max-total-particles` | `TELAR_MAX_TOTAL_PARTICLES` | 262 144 |
+    | WebSocket clients of one session | `--max-clients` | `TELAR_MAX_CLIENTS` | 16 |
+    | request body, bytes | `--max-body-bytes` | `TELAR_MAX_BODY_BYTES` | 1 048 576 |
+    | WebSocket message from a client, bytes | `--max-ws-message-bytes` | `TELAR_MAX_WS_MESSAGE_BYTES` | 65 536 |
+    | idle timeout, s | `--idle-timeout` | `TELAR_IDLE_TIMEOUT` | 600 |
+    | extra origins for the stream | `--allow-origin` | `TELAR_ALLOW_ORIGINS` | none |
+
+    The realtime `speed` is at most 100.
+
+    **Idle sessions.** A session with no WebSocket client and no request
+    about it (any route with its `{id}`) for the idle timeout is stopped
+    and removed; later requests for it answer 404.
+  license:
+    name: MIT OR Apache-2.0
+    identifier: MIT OR Apache-2.0
+
+servers:
+  - url: http://127.0.0.1:8080
+    description: "`telar serve` with its default `--addr`"
+
+tags:
+  - name: health
+    description: Liveness, readiness and Prometheus metrics, for operators.
+  - name: sessions
+    description: Create, list, inspect and delete sessions.
+  - name: control
+    description: |
+      Live control of a running or paused session. Each operation is queued
+      to the session's worker and applied between two steps; the answer, an
+      [`Ack`](#/components/schemas/Ack), comes once it has taken effect and
+      names the step before which it did. The same operations can be sent
+      over the WebSocket stream (see `api/stream.md`). WebSocket clients of
+      the session hear an `applied` event for each (and `pinned` or
+      `status` events where the operation changed those).
+  - name: data
+    description: The latest frame, and the files of a recorded session.
+  - name: stream
+    description: The WebSocket stream of a session; protocol in `api/stream.md`.
+
+paths:
+  /healthz:
+    get:
+      tags: [health]
+      operationId: healthz
+      summary: Liveness
+      description: Answers 200 while the process serves HTTP at all.
+      responses:
+        '200':
+          description: The server is alive.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+              example: { status: ok }
+
+  /readyz:
+    get:
+      tags: [health]
+      operationId: readyz
+      summary: Readiness
+      description: |
+        Answers 200 while the server takes new sessions, and 503
+        `shutting_down` once it has begun to shut down (after SIGINT or
+        SIGTERM), so a load balancer stops sending it work.
+      responses:
+        '200':
+          description: The server takes new sessions.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Ready'
+              example: { status: ready }
+        '503':
+          description: The server is shutting down.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: shutting_down, message: the server is shutting down }
+
+  /metrics:
+    get:
+      tags: [health]
+      operationId: metrics
+      summary: Prometheus metrics
+      description: |
+        Metrics in the Prometheus text exposition format, version 0.0.4:
+
+        | metric | type | what |
+        |---|---|---|
+        | `telar_sessions{status}` | gauge | sessions by status (`running`, `paused`, `finished`, `diverged`, `stopped`) |
+        | `telar_steps_per_second{session}` | gauge | steps per second of each session, over the last second or so |
+        | `telar_frames_sent_total` | counter | frames sent to WebSocket clients (as a binary frame, an `observables` message, or both) |
+        | `telar_frames_dropped_total` | counter | frames that clients skipped because they were slower than their session |
+        | `telar_websocket_clients` | gauge | WebSocket clients connected now |
+        | `telar_sessions_created_total` | counter | sessions created since the server started |
+      responses:
+        '200':
+          description: The metrics.
+          content:
+            text/plain; version=0.0.4:
+              schema:
+                type: string
+              example: |
+                # HELP telar_sessions Sessions by status.
+                # TYPE telar_sessions gauge
+                telar_sessions{status="running"} 1
+                telar_sessions{status="paused"} 0
+                telar_sessions{status="finished"} 0
+                telar_sessions{status="diverged"} 0
+                telar_sessions{status="stopped"} 0
+                # HELP telar_steps_per_second Steps per second of each session.
+                # TYPE telar_steps_per_second gauge
+                telar_steps_per_second{session="s1"} 1000
+                # HELP telar_frames_sent_total Binary frames sent to WebSocket clients.
+                # TYPE telar_frames_sent_total counter
+                telar_frames_sent_total 5230
+                # HELP telar_frames_dropped_total Frames a client skipped because it was slower than the session.
+                # TYPE telar_frames_dropped_total counter
+                telar_frames_dropped_total 12
+                # HELP telar_websocket_clients WebSocket clients connected.
+                # TYPE telar_websocket_clients gauge
+                telar_websocket_clients 1
+                # HELP telar_sessions_created_total Sessions created.
+                # TYPE telar_sessions_created_total counter
+                telar_sessions_created_total 1
+
+  /api/v1/sessions:
+    get:
+      tags: [sessions]
+      operationId: listSessions
+      summary: List sessions
+      description: |
+        Every session the server holds, oldest first: running, paused, and
+        ended ones that have not been deleted (or reaped as idle).
+      responses:
+        '200':
+          description: The sessions.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionList'
+        4XX:
+          description: |
+            This route has no client error of its own; like every route, a
+            client error would use the Error shape (a mistyped path, such as
+            `/api/v1/session`, answers 404 `not_found`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_found, message: no such route }
+    post:
+      tags: [sessions]
+      operationId: createSession
+      summary: Create a session
+      description: |
+        Validates the spec and the options against the spec rules and the
+        server's limits, then starts the session's worker. The session is
+        `running` from the start (a first frame, at step 0, is published
+        right away); its stream URL is in the answer's `stream`.
+
+        Refused with 422 `invalid_spec` for a spec that breaks a rule (every
+        problem is in the message, the first one's path, prefixed `spec.`, in
+        `field`), 422 `invalid_value` for `speed`, `fps`, `threads`,
+        `record` out of range or more particles than the per-session limit
+        (`field` `spec.grid`), and 429 `limit_reached` when the session or
+        total-particle limit would be passed or the server is shutting down.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CreateRequest'
+            examples:
+              realtime:
+                summary: A realtime cloth hanging from two corners
+                value:
+                  spec:
+                    version: 1
+                    grid: { nx: 15, ny: 15, spacing: 0.1, orientation: vertical }
+                    springs: { topology: 8, stiffness: 10000 }
+                    damping: 0.99
+                    pins: { preset: top_corners }
+                    integrator: { method: beeman, dt: 1.0e-5 }
+                  mode: realtime
+                  speed: 0.5
+                  fps: 30
+              batch:
+                summary: A recorded batch run of a flag in gusty wind
+                value:
+                  spec:
+                    version: 1
+                    grid: { nx: 30, ny: 20, spacing: 0.1, orientation: vertical }
+                    springs: { topology: 12, stiffness: 5000 }
+                    damping: 0.05
+                    wind:
+                      viscosity: 0.5
+                      velocity: [2.0, 0.0, 1.0]
+                      gusts: { every_steps: 1000, step: [0.2, 0.05, 0.3], max: [4.0, 1.0, 3.0] }
+                    pins: { preset: left_edge }
+                    integrator: { method: beeman, dt: 1.0e-4 }
+                    run: { duration: 10.0, record_interval: 0.02 }
+                    seed: 1
+                  mode: batch
+                  record: true
+                  threads: 2
+      responses:
+        '201':
+          description: The session was created and is running.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionView'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          description: |
+            The body has the wrong shape (`invalid_body`), the spec breaks a
+            rule (`invalid_spec`), or an option is out of range
+            (`invalid_value`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                invalid_body:
+                  summary: An unknown field
+                  value:
+                    error:
+                      code: invalid_body
+                      message: "spec.grid.nz: is not a field of this spec; expected one of `nx`, `ny`, `spacing`, `orientation` (at line 1 column 40)"
+                      field: spec.grid.nz
+                invalid_spec:
+                  summary: Two broken rules
+                  value:
+                    error:
+                      code: invalid_spec
+                      message: "spec.grid.nx: must be between 1 and 2048, got 0; spec.springs.topology: must be 4, 8 or 12, got 6"
+                      field: spec.grid.nx
+                invalid_value:
+                  summary: A realtime session that asks to record
+                  value:
+                    error:
+                      code: invalid_value
+                      message: "record: only batch sessions record"
+                      field: record
+        '429':
+          description: A server-wide limit would be passed, or the server is shutting down.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: limit_reached
+                  message: 32 sessions are open, the limit; delete one first
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    get:
+      tags: [sessions]
+      operationId: getSession
+      summary: Show a session
+      description: The session's settings and live state. Counts as activity for the idle timeout.
+      responses:
+        '200':
+          description: The session.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionView'
+        '404':
+          $ref: '#/components/responses/NoSession'
+    delete:
+      tags: [sessions]
+      operationId: deleteSession
+      summary: Delete a session
+      description: |
+        Removes the session and stops its worker, waiting for it to end. A
+        recording is closed whole, its `summary.json` marked `interrupted`
+        (the files stay on disk under the data directory, but can no longer
+        be downloaded through the API). WebSocket clients get a `status`
+        message and close code 1000. The answer gives the final status:
+        `stopped`, or the status the session had already ended with.
+      responses:
+        '200':
+          description: The session is gone.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Deleted'
+              example: { id: s1, status: stopped, step: 48200 }
+        '404':
+          $ref: '#/components/responses/NoSession'
+
+  /api/v1/sessions/{id}/pause:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [control]
+      operationId: pause
+      summary: Pause
+      description: |
+        Stops stepping; the session becomes `paused` and keeps its state.
+        Pausing a paused session does nothing and still answers 200. No body.
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/resume:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [control]
+      operationId: resume
+      summary: Resume
+      description: |
+        Steps again from where the session was paused; it becomes
+        `running`. Resuming a running session does nothing and still
+        answers 200. No body.
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/reset:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [control]
+      operationId: reset
+      summary: Reset
+      description: |
+        Starts the cloth afresh from its spec: step 0, the initial
+        positions, the spec's pins and wind; pins, wind changes and drags
+        made since are dropped. A paused session stays paused. A frame of
+        the new state and a `pinned` event are published at once. No body.
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/wind:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    put:
+      tags: [control]
+      operationId: setWind
+      summary: Change the wind
+      description: |
+        Changes any of the fluid's velocity, its viscosity, and whether the
+        gusts move it; what the body leaves out stays as it is (`{}` changes
+        nothing and is still acknowledged). The wind force on a particle is
+        `k_f [n · (u - v)] n`, with `k_f` the viscosity, `u` the fluid
+        velocity, `v` the particle's velocity and `n` its unit normal.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/WindBody'
+            examples:
+              breeze:
+                summary: A breeze along +x
+                value: { velocity: [3.0, 0.0, 0.5], viscosity: 0.5 }
+              calm:
+                summary: Stop the gusts and the wind force
+                value: { viscosity: 0, gusts: false }
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          description: The body has the wrong shape, or a value is out of range.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                invalid_value:
+                  summary: A velocity component out of range
+                  value:
+                    error:
+                      code: invalid_value
+                      message: "velocity[0]: must be finite and within +-1e4 m/s, got 20000"
+                      field: velocity[0]
+                invalid_body:
+                  summary: A velocity with two components
+                  value:
+                    error:
+                      code: invalid_body
+                      message: "velocity: invalid length 2, expected an array of length 3 (at line 1 column 20)"
+                      field: velocity
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/pins:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [control]
+      operationId: pin
+      summary: Pin a particle
+      description: |
+        Holds particle `(i, j)` fixed where it is now (its velocity becomes
+        zero). Pinning a pinned particle does nothing. WebSocket clients get
+        a `pinned` event with the whole new list.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/PinBody'
+            example: { i: 7, j: 0 }
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/InvalidIndex'
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/pins/{i}/{j}:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+      - $ref: '#/components/parameters/GridI'
+      - $ref: '#/components/parameters/GridJ'
+    delete:
+      tags: [control]
+      operationId: unpin
+      summary: Unpin a particle
+      description: |
+        Frees particle `(i, j)`, whether the spec or a later pin held it.
+        Unpinning a free particle does nothing. WebSocket clients get a
+        `pinned` event with the whole new list.
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '400':
+          $ref: '#/components/responses/BadPath'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '422':
+          $ref: '#/components/responses/InvalidIndex'
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/drag:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [control]
+      operationId: drag
+      summary: Drag a particle
+      description: |
+        Pulls particle `(i, j)` toward `target` with a critically damped
+        spring until it is released: a handle as stiff as the structural
+        springs, but at most `m (0.5 / dt)^2` N/m so the step stays stable.
+        Dragging a dragged particle moves its target. Dragging a pinned
+        particle does nothing until it is unpinned. The handle's work is
+        outside the energy books, so `energy_balance` moves while it pulls.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/DragBody'
+            example: { i: 7, j: 14, target: [0.7, -1.0, 0.5] }
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          description: The body has the wrong shape, the particle is off the grid, or the target is out of range.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                off_grid:
+                  summary: A column past the grid
+                  value:
+                    error:
+                      code: invalid_value
+                      message: "i: must be below nx = 15, got 15"
+                      field: i
+                target:
+                  summary: A target too far away
+                  value:
+                    error:
+                      code: invalid_value
+                      message: "target[2]: must be finite and within +-1e6 m, got 2000000"
+                      field: target[2]
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/drag/{i}/{j}:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+      - $ref: '#/components/parameters/GridI'
+      - $ref: '#/components/parameters/GridJ'
+    delete:
+      tags: [control]
+      operationId: release
+      summary: Release a dragged particle
+      description: Removes the drag handle of particle `(i, j)`. Releasing a particle that is not dragged does nothing.
+      responses:
+        '200':
+          $ref: '#/components/responses/Acked'
+        '400':
+          $ref: '#/components/responses/BadPath'
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '409':
+          $ref: '#/components/responses/SessionEnded'
+        '422':
+          $ref: '#/components/responses/InvalidIndex'
+        '429':
+          $ref: '#/components/responses/Busy'
+        '503':
+          $ref: '#/components/responses/Unavailable'
+
+  /api/v1/sessions/{id}/frame:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    get:
+      tags: [data]
+      operationId: getFrame
+      summary: The latest frame, as JSON
+      description: |
+        The session's most recent frame: positions, per-particle strain
+        energy and observables. For watching a session continuously use the
+        stream, whose binary frames carry the same numbers far more
+        compactly. Works on ended sessions too (their last frame).
+      responses:
+        '200':
+          description: The latest frame.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Frame'
+        '404':
+          description: No such session, or it has not published a frame yet.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                no_session:
+                  value:
+                    error: { code: not_found, message: no session s9, field: id }
+                no_frame:
+                  value:
+                    error: { code: not_found, message: session s1 has no frame yet }
+
+  /api/v1/sessions/{id}/files/{name}:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+      - $ref: '#/components/parameters/FileName'
+    get:
+      tags: [data]
+      operationId: getFile
+      summary: Download a file of a recorded session
+      description: |
+        One of the three files a recorded (`record: true`) batch session
+        writes, sent whole with `Content-Disposition: attachment;
+        filename="{id}-{name}"`:
+
+        | name | type | what |
+        |---|---|---|
+        | `trajectory.xyz` | `chemical/x-xyz` | extended XYZ, one frame per recorded step (positions, velocities, strain energy, pinned), for OVITO or ASE; holds whole frames at any moment |
+        | `series.csv` | `text/csv` | one row per recorded step: every observable (the columns of [`Observables`](#/components/schemas/Observables), vectors as `_x`, `_y`, `_z`) |
+        | `summary.json` | `application/json` | written when the session ends: the spec with defaults filled in, status (`finished`, `at_rest`, `diverged`, `interrupted`), steps, times, counts, `dt_max`, `time_to_rest`, the final observables |
+
+        `trajectory.xyz` and `series.csv` may be fetched while the session
+        runs (what has been written so far); `summary.json` only once it has
+        ended (409 `not_ready` before).
+      responses:
+        '200':
+          description: The file.
+          headers:
+            Content-Disposition:
+              description: '`attachment; filename="{id}-{name}"`, for example `attachment; filename="s3-series.csv"`.'
+              schema:
+                type: string
+          content:
+            chemical/x-xyz:
+              schema:
+                type: string
+              example: |
+                225
+                Properties=species:S:1:pos:R:3:velo:R:3:strain_energy:R:1:pinned:I:1 Time=0 Step=0 pbc="F F F"
+                X 0 0 0 0 0 0 0 1
+                ...
+            text/csv:
+              schema:
+                type: string
+              example: |
+                step,time,kinetic,elastic,gravitational,mechanical,dissipated_drag,dissipated_damper,wind_work,energy_balance,mean_separation,max_strain,force_internal_x,force_internal_y,force_internal_z,force_external_x,force_external_y,force_external_z,force_net_x,force_net_y,force_net_z,pin_reaction_x,pin_reaction_y,pin_reaction_z,wind_velocity_x,wind_velocity_y,wind_velocity_z
+                0,0,0,0,0,0,0,0,0,0,0.1,0,0,0,0,0,-2185.4,0,0,-2185.4,0,0,19.6,0,0,0,0
+            application/json:
+              schema:
+                type: object
+                description: The run's summary (see the table above).
+                additionalProperties: true
+        '404':
+          description: |
+            No such session; a name that is not one of the three; a session
+            that does not record; or the file is not there.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                name:
+                  summary: Not one of the three names
+                  value:
+                    error:
+                      code: not_found
+                      message: no file "run.log"; the files are trajectory.xyz, series.csv and summary.json
+                      field: name
+                not_recorded:
+                  summary: A session that does not record
+                  value:
+                    error: { code: not_found, message: session s1 does not record }
+        '409':
+          description: '`summary.json` of a session that has not ended yet.'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_ready, message: summary.json is written when session s3 ends }
+
+  /api/v1/sessions/{id}/stream:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    get:
+      tags: [stream]
+      operationId: stream
+      summary: Open the WebSocket stream
+      description: |
+        Upgrades to a WebSocket (RFC 6455) over which the server sends a
+        `hello` message, then binary frames and JSON messages as the session
+        runs, and takes `subscribe` and `control` messages. The protocol is
+        in full in [`api/stream.md`](stream.md).
+
+        The upgrade is refused, with an ordinary HTTP error and no
+        WebSocket, when the session does not exist (404), when a browser's
+        `Origin` is neither the server's own (the `Host` header) nor one
+        allowed with `--allow-origin` (403), when the request is not a
+        WebSocket upgrade (400), or when the session already has its limit
+        of clients (429; 16 by default). Connecting counts as activity: a
+        session with a client is never reaped as idle.
+      parameters:
+        - name: Upgrade
+          in: header
+          required: true
+          description: Must be `websocket`.
+          schema:
+            type: string
+            const: websocket
+        - name: Connection
+          in: header
+          required: true
+          description: Must contain `Upgrade`.
+          schema:
+            type: string
+        - name: Sec-WebSocket-Key
+          in: header
+          required: true
+          description: The client's handshake key (RFC 6455).
+          schema:
+            type: string
+        - name: Sec-WebSocket-Version
+          in: header
+          required: true
+          schema:
+            type: string
+            const: '13'
+        - name: Origin
+          in: header
+          required: false
+          description: |
+            Sent by browsers. Without it (a program that is not a browser)
+            the stream is always allowed. With it, it must be the server's
+            own origin (`http://` or `https://` followed by the `Host`
+            header) or one of the `--allow-origin` list, or that list must
+            hold `*`.
+          schema:
+            type: string
+          example: http://localhost:5173
+      responses:
+        '101':
+          description: Switching Protocols; the WebSocket is open and the server sends `hello` first.
+          headers:
+            Upgrade:
+              schema:
+                type: string
+                const: websocket
+            Sec-WebSocket-Accept:
+              description: The handshake answer (RFC 6455).
+              schema:
+                type: string
+        '400':
+          description: Not a WebSocket upgrade request.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: not_websocket
+                  message: "expected a WebSocket upgrade: Connection header did not include 'upgrade'"
+        '403':
+          description: The browser origin may not open the stream.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: forbidden_origin
+                  message: this origin may not open the stream; start the server with --allow-origin to allow it
+        '404':
+          $ref: '#/components/responses/NoSession'
+        '429':
+          description: The session already has its limit of WebSocket clients.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: limit_reached
+                  message: session s1 already has 16 clients, the limit
+
+components:
+  parameters:
+    SessionId:
+      name: id
+      in: path
+      required: true
+      description: The session's id, as `POST /api/v1/sessions` gave it (`s` and a number).
+      schema:
+        type: string
+      example: s1
+    GridI:
+      name: i
+      in: path
+      required: true
+      description: Column of the particle, 0 to `nx - 1`.
+      schema:
+        type: integer
+        minimum: 0
+        maximum: 4294967295
+      example: 7
+    GridJ:
+      name: j
+      in: path
+      required: true
+      description: Row of the particle, 0 to `ny - 1`.
+      schema:
+        type: integer
+        minimum: 0
+        maximum: 4294967295
+      example: 0
+    FileName:
+      name: name
+      in: path
+      required: true
+      description: Which file of the recording.
+      schema:
+        type: string
+        enum: [trajectory.xyz, series.csv, summary.json]
+      example: series.csv
+
+  responses:
+    Acked:
+      description: The operation took effect before step `step`.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Ack'
+          example: { op: pause, step: 12400, status: paused }
+    MalformedJson:
+      description: The body is not JSON (or could not be read).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: malformed_json
+              message: "body: the JSON ends too early (at line 1 column 9)"
+              field: body
+    BadPath:
+      description: '`{i}` or `{j}` is not an integer of 0 or more.'
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: bad_path
+              message: 'i: must be a grid index (0 or more), got "-1"'
+              field: i
+    NoSession:
+      description: No such session (never created, deleted, or reaped as idle).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: not_found, message: no session s9, field: id }
+    SessionEnded:
+      description: The session has ended (`finished`, `diverged` or `stopped`) and takes no more control.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: session_ended, message: session s2 has ended (finished) }
+    BodyTooLarge:
+      description: The body is over the server's limit (`--max-body-bytes`, 1 MiB by default).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: body_too_large, message: "request body too large: Failed to buffer the request body: length limit exceeded" }
+    UnsupportedMediaType:
+      description: 'The body was not sent as `Content-Type: application/json`.'
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unsupported_media_type
+              message: "the body must be JSON, sent with Content-Type: application/json"
+    InvalidIndex:
+      description: |
+        The body has the wrong shape (`invalid_body`), or the particle is
+        off the grid (`invalid_value`, `field` `i` or `j`).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          examples:
+            off_grid:
+              value:
+                error:
+                  code: invalid_value
+                  message: "j: must be below ny = 15, got 20"
+                  field: j
+            missing:
+              value:
+                error:
+                  code: invalid_body
+                  message: "j: is required but missing (at line 1 column 8)"
+                  field: j
+    Busy:
+      description: The session has too many control operations waiting (64); try again shortly.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: busy, message: "session s1 is busy: too many control operations waiting" }
+    Unavailable:
+      description: The session's worker did not answer within 10 s (or could not be reached).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: unavailable, message: session s1 did not answer }
+
+  schemas:
+    Error:
+      type: object
+      description: The one shape of every error answer.
+      required: [error]
+      additionalProperties: false
+      properties:
+        error:
+          type: object
+          required: [code, message]
+          additionalProperties: false
+          properties:
+            code:
+              type: string
+              description: Stable, machine-readable; see the table in the introduction.
+              enum:
+                - malformed_json
+                - bad_body
+                - bad_path
+                - not_websocket
+                - forbidden_origin
+                - not_found
+                - session_ended
+                - not_ready
+                - body_too_large
+                - unsupported_media_type
+                - invalid_body
+                - invalid_spec
+                - invalid_value
+                - limit_reached
+                - busy
+                - unavailable
+                - shutting_down
+            message:
+              type: string
+              description: For people; says what is wrong, the rule and the value found. May change between versions.
+            field:
+              type: string
+              description: |
+                Path of the offending field, when there is one: dotted for
+                objects, `[n]` for array elements (`spec.grid.nx`,
+                `spec.pins.points[2]`, `velocity[0]`), a path parameter's
+                name (`id`, `i`, `j`, `name`), or `body` for the body as a
+                whole.
+      example:
+        error:
+          code: invalid_spec
+          message: "spec.integrator.dt: must be at most 1.0954e-2 s for beeman (explicit stability bound ...), got 5e-2"
+          field: spec.integrator.dt
+
+    Health:
+      type: object
+      required: [status]
+      properties:
+        status:
+          type: string
+          const: ok
+
+    Ready:
+      type: object
+      required: [status]
+      properties:
+        status:
+          type: string
+          const: ready
+
+    Vec3:
+      type: array
+      description: A vector `[x, y, z]`.
+      items:
+        type: number
+      minItems: 3
+      maxItems: 3
+      example: [0.0, -9.8, 0.0]
+
+    Mode:
+      type: string
+      description: |
+        How a session steps. `realtime`: paced to the wall clock times
+        `speed`, a frame every `1 / fps` s, until it is deleted. `batch`: as
+        fast as possible for `run.duration`, a frame every
+        `run.record_interval` of simulated time.
+      enum: [realtime, batch]
+
+    Status:
+      type: string
+      description: |
+        A session's lifecycle state. `running` and `paused` are live;
+        `finished` (a batch session ran its whole duration, or came to
+        rest), `diverged` (a value became non-finite or a spring stretched
+        past `run.divergence_stretch`) and `stopped` (deleted, idle, or
+        ended by the server shutting down) are final.
+      enum: [running, paused, finished, diverged, stopped]
+
+    CreateRequest:
+      type: object
+      description: The body of `POST /api/v1/sessions`.
+      required: [spec]
+      additionalProperties: false
+      properties:
+        spec:
+          $ref: '#/components/schemas/ClothSpec'
+        mode:
+          $ref: '#/components/schemas/Mode'
+          default: realtime
+        speed:
+          type: number
+          description: Realtime speed factor, simulated seconds per wall second. Above 0, at most 100. Ignored by batch sessions (but still checked).
+          exclusiveMinimum: 0
+          maximum: 100
+          default: 1
+          example: 0.5
+        fps:
+          type: number
+          description: Realtime frames per second, 1 to 240. Ignored by batch sessions (but still checked).
+          minimum: 1
+          maximum: 240
+          default: 60
+        record:
+          type: boolean
+          description: |
+            Batch sessions only: write `trajectory.xyz`, `series.csv` and
+            `summary.json` under the server's data directory
+            (`DATA_DIR/sessions/{id}/`), downloadable from `files/{name}`.
+            `true` with `mode: realtime` is refused (422 `invalid_value`).
+          default: false
+        threads:
+          type: integer
+          description: Worker threads that step the cloth, 1 to 16. More than one only pays on large grids (a few thousand particles and up).
+          minimum: 1
+          maximum: 16
+          default: 1
+
+    ClothSpec:
+      type: object
+      description: |
+        A whole cloth set-up: geometry, material, forces, integrator, run
+        length. The same JSON document `telar run` and `telar validate` read.
+        Units are SI. Unknown fields are refused. Every number must be finite
+        (JSON has no NaN or Infinity; `1e999` is refused), and dimensional
+        inputs (mass, stiffness, damping, spacing, times...) are at most
+        1e9 in magnitude.
+      required: [version, grid, springs]
+      additionalProperties: false
+      properties:
+        version:
+          type: integer
+          description: Spec format version; must be 1.
+          const: 1
+        grid:
+          $ref: '#/components/schemas/GridSpec'
+        particle_mass:
+          type: number
+          description: Mass of every particle, kg. Above 0.
+          exclusiveMinimum: 0
+          default: 1
+        springs:
+          $ref: '#/components/schemas/SpringSpec'
+        gravity:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Gravitational acceleration, m/s². Each component within ±1e9.
+          default: [0, -9.8, 0]
+        damping:
+          type: number
+          description: Linear damping coefficient `c` of the drag force `-c v` on every particle, kg/s. 0 or more.
+          minimum: 0
+          default: 0
+          example: 0.99
+        wind:
+          $ref: '#/components/schemas/WindSpec'
+        pins:
+          $ref: '#/components/schemas/PinSpec'
+        integrator:
+          $ref: '#/components/schemas/IntegratorSpec'
+        run:
+          $ref: '#/components/schemas/RunSpec'
+        seed:
+          type: integer
+          description: Seed of the random generator (ChaCha8) that drives the gusts. 0 to 2^64 - 1.
+          minimum: 0
+          default: 0
+      example:
+        version: 1
+        grid: { nx: 15, ny: 15, spacing: 0.1, orientation: vertical }
+        particle_mass: 1.0
+        springs: { topology: 8, stiffness: 10000, damper: 0 }
+        gravity: [0, -9.8, 0]
+        damping: 0.99
+        pins: { preset: top_corners }
+        integrator: { method: beeman, dt: 1.0e-5 }
+        run: { duration: 0.5, record_interval: 0.01 }
+        seed: 1
+
+    GridSpec:
+      type: object
+      description: The rectangular particle grid.
+      required: [nx, ny]
+      additionalProperties: false
+      properties:
+        nx:
+          type: integer
+          description: Particles along i (columns), 1 to 2048. `nx * ny` must be at least 2 and at most 1 048 576, and at most the server's per-session limit (65 536 by default).
+          minimum: 1
+          maximum: 2048
+          example: 15
+        ny:
+          type: integer
+          description: Particles along j (rows), 1 to 2048.
+          minimum: 1
+          maximum: 2048
+          example: 15
+        spacing:
+          type: number
+          description: Rest distance between neighbouring particles, m. Above 0.
+          exclusiveMinimum: 0
+          default: 0.1
+        orientation:
+          $ref: '#/components/schemas/Orientation'
+
+    Orientation:
+      type: string
+      description: |
+        How the flat cloth lies at t = 0, with `s` the spacing.
+        `horizontal`: particle `(i, j)` at `(i s, 0, j s)`, in the x-z plane.
+        `vertical`: at `(i s, -j s, 0)`, in the x-y plane, row `j = 0` on top,
+        hanging down.
+      enum: [horizontal, vertical]
+      default: horizontal
+
+    SpringSpec:
+      type: object
+      description: |
+        Spring topology and material. Structural springs join `(i ± 1, j)`
+        and `(i, j ± 1)`, shear springs `(i ± 1, j ± 1)`, bend springs
+        `(i ± 2, j)` and `(i, j ± 2)`.
+      required: [stiffness]
+      additionalProperties: false
+      properties:
+        topology:
+          type: integer
+          description: Neighbours per particle. 4 structural only; 8 structural and shear; 12 structural, shear and bend.
+          enum: [4, 8, 12]
+          default: 8
+        stiffness:
+          type: number
+          description: Stiffness K of every spring family unless overridden, N/m. Above 0.
+          exclusiveMinimum: 0
+          example: 10000
+        structural:
+          type: number
+          description: K of the structural springs, N/m, instead of `stiffness`. Above 0.
+          exclusiveMinimum: 0
+        shear:
+          type: number
+          description: K of the shear springs, N/m, instead of `stiffness`. Above 0.
+          exclusiveMinimum: 0
+        bend:
+          type: number
+          description: K of the bend springs, N/m, instead of `stiffness`. Above 0.
+          exclusiveMinimum: 0
+        damper:
+          type: number
+          description: Damper coefficient `kd` acting along each spring on the relative velocity of its ends, kg/s. 0 or more.
+          minimum: 0
+          default: 0
+
+    WindSpec:
+      type: object
+      description: |
+        The viscous fluid: on each particle `F = k_f [n · (u - v)] n`, with
+        `k_f` the viscosity, `u` the fluid velocity, `v` the particle's
+        velocity and `n` the cloth's unit normal there. Default: no wind.
+      additionalProperties: false
+      properties:
+        viscosity:
+          type: number
+          description: Viscosity `k_f`, kg/s. 0 or more; 0 means no wind force.
+          minimum: 0
+          default: 0
+        velocity:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Fluid velocity `u` at t = 0, m/s. With gusts, each component must lie within `±gusts.max`.
+          default: [0, 0, 0]
+        gusts:
+          $ref: '#/components/schemas/GustSpec'
+
+    GustSpec:
+      type: object
+      description: |
+        Gusts: a seeded random walk of the fluid velocity. Every
+        `every_steps` steps each component of `u` moves by `+step` or
+        `-step` (chosen at random), clamped to `±max`. Default: a steady
+        wind.
+      required: [every_steps, step, max]
+      additionalProperties: false
+      properties:
+        every_steps:
+          type: integer
+          description: The walk moves every this many time steps. At least 1.
+          minimum: 1
+          example: 1000
+        step:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Size of one move per component, m/s. Each 0 or more.
+          example: [0.2, 0.05, 0.3]
+        max:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Symmetric bound per component, `|u_c| <= max_c`, m/s. Each 0 or more.
+          example: [4.0, 1.0, 3.0]
+
+    PinSpec:
+      type: object
+      description: 'Particles held fixed at t = 0: a preset, explicit points, or both (their union). Default none.'
+      additionalProperties: false
+      properties:
+        preset:
+          $ref: '#/components/schemas/PinPreset'
+        points:
+          type: array
+          description: Explicit grid points `[i, j]`, each on the grid (`0 <= i < nx`, `0 <= j < ny`).
+          items:
+            type: array
+            items:
+              type: integer
+              minimum: 0
+            minItems: 2
+            maxItems: 2
+          default: []
+          example: [[7, 0]]
+
+    PinPreset:
+      type: string
+      description: |
+        A named set of particles. "Top" is row `j = 0`, the upper edge of a
+        vertical cloth.
+        `none`; `top_edge`: the whole row `j = 0`; `top_corners`: `(0, 0)`
+        and `(nx - 1, 0)`; `left_edge`: the whole column `i = 0` (a flag on
+        its pole); `left_corners`: `(0, 0)` and `(0, ny - 1)`; `corners`: all
+        four corners; `center`: the particle `(nx / 2, ny / 2)` (integer
+        division), nearest the centre.
+      enum: [none, top_edge, top_corners, left_edge, left_corners, corners, center]
+      default: none
+
+    IntegratorSpec:
+      type: object
+      description: Time integration. Default Beeman at dt = 1e-5 s.
+      additionalProperties: false
+      properties:
+        method:
+          $ref: '#/components/schemas/Method'
+        dt:
+          type: number
+          description: |
+            Time step, s. Above 0, and at most the method's explicit
+            stability bound for this cloth: `limit / omega_max` with
+            `omega_max = sqrt(2 k_max / m)` (`k_max` the largest stiffness sum
+            at a particle) and `limit` √3 for Beeman, 2 for symplectic Euler
+            and velocity Verlet, 2√2 for RK4; and `2 m / (c + k_f + 2 Σ kd)`
+            with damping, wind and dampers. The error message gives the
+            bound.
+          exclusiveMinimum: 0
+          default: 1.0e-5
+
+    Method:
+      type: string
+      description: |
+        The integrator. `beeman`: Beeman's predictor-corrector as the course
+        report gives it (third order). `symplectic_euler`, `velocity_verlet`,
+        `rk4`: the classic schemes.
+      enum: [beeman, symplectic_euler, velocity_verlet, rk4]
+      default: beeman
+
+    RunSpec:
+      type: object
+      description: How long to run, how often to record, and when to stop early.
+      additionalProperties: false
+      properties:
+        duration:
+          type: number
+          description: |
+            Simulated time a batch session runs, s. Above 0, and at most 1e10
+            steps of `dt`. Realtime sessions run until deleted and ignore it.
+          exclusiveMinimum: 0
+          default: 1
+        record_interval:
+          type: number
+          description: |
+            Simulated time between recorded frames of a batch session, s
+            (rounded to a whole number of steps). At least `dt`, and at most
+            100 000 frames over `duration`. Realtime sessions publish frames
+            at `fps` instead.
+          exclusiveMinimum: 0
+          default: 0.01
+        stop_at_rest:
+          type: boolean
+          description: |
+            End the run as soon as the cloth is at rest (see `rest`). In the
+            server, rest is detected on recorded batch sessions
+            (`record: true`).
+          default: false
+        rest:
+          $ref: '#/components/schemas/RestSpec'
+        divergence_stretch:
+          type: number
+          description: A spring longer than this many times its rest length means the run has diverged. Above 1.
+          exclusiveMinimum: 1
+          default: 1000
+
+    RestSpec:
+      type: object
+      description: |
+        What "at rest" means: over a window of recorded frames the kinetic
+        energy per particle stays below `kinetic_per_particle` and the
+        gravitational energy changes by less than `gravity_change` of its
+        magnitude.
+      additionalProperties: false
+      properties:
+        kinetic_per_particle:
+          type: number
+          description: Kinetic energy per particle, J. Above 0.
+          exclusiveMinimum: 0
+          default: 1.0e-5
+        gravity_change:
+          type: number
+          description: Largest relative change of the gravitational energy over the window. Above 0.
+          exclusiveMinimum: 0
+          default: 1.0e-4
+        window:
+          type: number
+          description: Window length, s (rounded to a whole number of recorded frames, at least one). Above 0.
+          exclusiveMinimum: 0
+          default: 0.2
+
+    WindBody:
+      type: object
+      description: The body of `PUT .../wind`. Every field is optional; what is left out stays as it is.
+      additionalProperties: false
+      properties:
+        velocity:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: New fluid velocity `u`, m/s; each component finite and within ±1e4.
+          example: [3.0, 0.0, 0.5]
+        viscosity:
+          type: number
+          description: New viscosity `k_f`, kg/s; 0 to 1e6. 0 turns the wind force off.
+          minimum: 0
+          maximum: 1000000
+          example: 0.5
+        gusts:
+          type: boolean
+          description: Turn the random-walk gusts on or off. Only has an effect when the spec defines `wind.gusts`.
+      example: { velocity: [3.0, 0.0, 0.5], viscosity: 0.5, gusts: true }
+
+    PinBody:
+      type: object
+      description: The body of `POST .../pins`.
+      required: [i, j]
+      additionalProperties: false
+      properties:
+        i:
+          type: integer
+          description: Column, 0 to `nx - 1`.
+          minimum: 0
+          maximum: 4294967295
+        j:
+          type: integer
+          description: Row, 0 to `ny - 1`.
+          minimum: 0
+          maximum: 4294967295
+      example: { i: 7, j: 0 }
+
+    DragBody:
+      type: object
+      description: The body of `POST .../drag`.
+      required: [i, j, target]
+      additionalProperties: false
+      properties:
+        i:
+          type: integer
+          description: Column, 0 to `nx - 1`.
+          minimum: 0
+          maximum: 4294967295
+        j:
+          type: integer
+          description: Row, 0 to `ny - 1`.
+          minimum: 0
+          maximum: 4294967295
+        target:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Where to pull the particle, m; each component finite and within ±1e6.
+      example: { i: 7, j: 14, target: [0.7, -1.0, 0.5] }
+
+    Ack:
+      type: object
+      description: The answer to a control operation, once it has taken effect.
+      required: [op, step, status]
+      properties:
+        op:
+          type: string
+          description: The operation.
+          enum: [pause, resume, reset, wind, pin, unpin, drag, release]
+        step:
+          type: integer
+          description: The step before which it took effect (0 after a reset).
+          minimum: 0
+        status:
+          $ref: '#/components/schemas/Status'
+      example: { op: wind, step: 48200, status: running }
+
+    SessionView:
+      type: object
+      description: 'A session as the API shows it: its settings, and its live state at the moment of the request.'
+      required: [id, mode, speed, fps, nx, ny, particles, clients, recording, stream, status, step, time, realtime_factor, steps_per_second, latest, reason, pinned]
+      properties:
+        id:
+          type: string
+          description: The session's id.
+          example: s1
+        mode:
+          $ref: '#/components/schemas/Mode'
+        speed:
+          type: number
+          description: Realtime speed factor, as created.
+        fps:
+          type: number
+          description: Realtime frames per second, as created.
+        nx:
+          type: integer
+          description: Particles along i.
+        ny:
+          type: integer
+          description: Particles along j.
+        particles:
+          type: integer
+          description: '`nx * ny`.'
+        clients:
+          type: integer
+          description: WebSocket clients connected now.
+        recording:
+          type: boolean
+          description: Whether the session records its files.
+        stream:
+          type: string
+          description: Path of the session's WebSocket stream.
+          example: /api/v1/sessions/s1/stream
+        status:
+          $ref: '#/components/schemas/Status'
+        step:
+          type: integer
+          description: Step of the latest published frame.
+          minimum: 0
+        time:
+          type: number
+          description: Simulated time of the latest published frame, s.
+        realtime_factor:
+          type: number
+          description: Simulated seconds per wall second over the last second or so (0 until measured, and while paused it keeps its last value).
+        steps_per_second:
+          type: number
+          description: Time steps per wall second over the last second or so.
+        latest:
+          description: Observables of the latest published frame (null before the first).
+          oneOf:
+            - $ref: '#/components/schemas/Observables'
+            - type: 'null'
+        reason:
+          type: [string, 'null']
+          description: Why the session ended (`stopped`, the divergence, ...); null while live or when there is nothing to say.
+        pinned:
+          type: array
+          description: Flat indices `j * nx + i` of the particles held fixed now, ascending.
+          items:
+            type: integer
+            minimum: 0
+      example:
+        id: s1
+        mode: realtime
+        speed: 0.5
+        fps: 30
+        nx: 15
+        ny: 15
+        particles: 225
+        clients: 1
+        recording: false
+        stream: /api/v1/sessions/s1/stream
+        status: running
+        step: 48200
+        time: 0.482
+        realtime_factor: 0.5
+        steps_per_second: 50000
+        latest:
+          step: 48200
+          time: 0.482
+          kinetic: 1.92
+          elastic: 3.41
+          gravitational: -14.7
+          mechanical: -9.37
+          dissipated_drag: 9.37
+          dissipated_damper: 0
+          wind_work: 0
+          energy_balance: 0.0
+          mean_separation: 0.1003
+          max_strain: 0.0121
+          force_internal: [0.0, 2150.2, 0.0]
+          force_external: [0.0, -2181.1, 0.3]
+          force_net: [0.0, -30.9, 0.3]
+          pin_reaction: [0.0, 24.1, 0.0]
+          wind_velocity: [0.0, 0.0, 0.0]
+        reason: null
+        pinned: [0, 14]
+
+    SessionList:
+      type: object
+      description: The answer of `GET /api/v1/sessions`.
+      required: [sessions]
+      properties:
+        sessions:
+          type: array
+          description: Every session, oldest first.
+          items:
+            $ref: '#/components/schemas/SessionView'
+
+    Deleted:
+      type: object
+      description: The answer of `DELETE /api/v1/sessions/{id}`.
+      required: [id, status, step]
+      properties:
+        id:
+          type: string
+          description: The deleted session's id.
+        status:
+          $ref: '#/components/schemas/Status'
+        step:
+          type: integer
+          description: The last step it reached.
+          minimum: 0
+
+    Frame:
+      type: object
+      description: The answer of `GET .../frame`. Positions and strain energy are single precision, as in the binary frame.
+      required: [step, time, positions, strain_energy, observables]
+      properties:
+        step:
+          type: integer
+          description: The frame's step.
+          minimum: 0
+        time:
+          type: number
+          description: Simulated time, s.
+        positions:
+          type: array
+          description: '`[x, y, z]` of every particle, m, in flat index order (`j * nx + i`).'
+          items:
+            $ref: '#/components/schemas/Vec3'
+        strain_energy:
+          type: array
+          description: Each particle's share of the elastic energy (half of each of its springs'), J, in flat index order; the shares add up to `observables.elastic`.
+          items:
+            type: number
+        observables:
+          $ref: '#/components/schemas/Observables'
+      example:
+        step: 0
+        time: 0
+        positions: [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]
+        strain_energy: [0.0, 0.0]
+        observables:
+          step: 0
+          time: 0
+          kinetic: 0
+          elastic: 0
+          gravitational: 0
+          mechanical: 0
+          dissipated_drag: 0
+          dissipated_damper: 0
+          wind_work: 0
+          energy_balance: 0
+          mean_separation: 0.1
+          max_strain: 0
+          force_internal: [0.0, 0.0, 0.0]
+          force_external: [0.0, -9.8, 0.0]
+          force_net: [0.0, -9.8, 0.0]
+          pin_reaction: [0.0, 9.8, 0.0]
+          wind_velocity: [0.0, 0.0, 0.0]
+
+    Observables:
+      type: object
+      description: |
+        The scalar observables of one frame. Energies in J, forces in N.
+        "Free" particles are those not pinned. These are also the columns of
+        `series.csv`, with vectors split into `_x`, `_y`, `_z`.
+      required:
+        - step
+        - time
+        - kinetic
+        - elastic
+        - gravitational
+        - mechanical
+        - dissipated_drag
+        - dissipated_damper
+        - wind_work
+        - energy_balance
+        - mean_separation
+        - max_strain
+        - force_internal
+        - force_external
+        - force_net
+        - pin_reaction
+        - wind_velocity
+      properties:
+        step:
+          type: integer
+          description: Time step index.
+          minimum: 0
+        time:
+          type: number
+          description: Simulated time, s.
+        kinetic:
+          type: number
+          description: Kinetic energy `Σ m v² / 2` of the free particles, J.
+        elastic:
+          type: number
+          description: Elastic energy `Σ_springs K (l - L0)² / 2`, J.
+        gravitational:
+          type: number
+          description: Gravitational energy `-Σ m g · (x - x0)` of the free particles, J; zero at the start.
+        mechanical:
+          type: number
+          description: kinetic + elastic + gravitational, J.
+        dissipated_drag:
+          type: number
+          description: Energy taken by linear damping so far, `∫ c v² dt`, J.
+        dissipated_damper:
+          type: number
+          description: Energy taken by the spring dampers so far, J.
+        wind_work:
+          type: number
+          description: Work done on the cloth by the wind so far, `∫ F_wind · v dt`, J.
+        energy_balance:
+          type: number
+          description: mechanical + dissipated - wind work, J; stays zero (to the integrator's error) while the books balance. Drag handles and live pin changes move it.
+        mean_separation:
+          type: number
+          description: Mean current length of the structural springs, m.
+        max_strain:
+          type: number
+          description: Largest `l / L0 - 1` over all springs (dimensionless).
+        force_internal:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Sum of the spring forces on the free particles, N.
+        force_external:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Sum of gravity, drag, wind and drag handles on the free particles, N.
+        force_net:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: internal + external, `Σ m a` over the free particles, N.
+        pin_reaction:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Total force the pins exert on the cloth, N.
+        wind_velocity:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Fluid velocity now, m/s (moves with the gusts).
