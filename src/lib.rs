@@ -8,7 +8,12 @@
 //! - [`io`]: extended XYZ trajectories, CSV series, atomic file writes.
 //! - [`run`]: a batch run from a spec to an output folder.
 //! - [`bench`]: the standard throughput workload and the reference program.
-//! - [`cli`]: the `telar` command line (`run`, `validate`, `bench`).
+//! - [`session`]: sessions as actors: a worker thread per cloth, commands
+//!   on a bounded channel, frames latest-wins, events, limits.
+//! - [`server`]: axum routes under `/api/v1`, the WebSocket stream, errors,
+//!   metrics, graceful shutdown.
+//! - [`cli`]: the `telar` command line (`serve`, `run`, `validate`,
+//!   `bench`, `load`, `healthcheck`).
 
 pub mod bench;
 pub mod cli;

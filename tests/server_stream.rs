@@ -277,6 +277,18 @@ async fn a_session_streams_frames_and_obeys_live_control_until_deleted() {
     assert_eq!(r.status(), 404);
 }
 
+/// Resident memory of this process, bytes (Linux), or 0 where unknown.
+fn resident_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
 /// Frames per second a reader gets over `secs`.
 async fn read_rate(ws: &mut Ws, secs: f64) -> f64 {
     let start = Instant::now();
@@ -317,6 +329,7 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
         .expect("json");
 
     // A second client connects and never reads.
+    let rss_before = resident_bytes();
     let stalled = connect(server.addr, &id).await;
     // Drain what queued for the reader while it was connecting the other,
     // then measure.
@@ -354,9 +367,76 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
         .await
         .expect("text");
     assert!(metrics.contains("telar_websocket_clients 2"), "{metrics}");
+    // This process hosts the server: its memory grew by less than 64 MiB
+    // while about 150 frames of 9 KiB were published to a client that
+    // read none of them (whatever queues is bounded by the socket buffers).
+    let grown = resident_bytes().saturating_sub(rss_before);
+    assert!(grown < 64 << 20, "resident memory grew by {grown} bytes");
     drop(stalled);
     let _ = client
         .delete(format!("{base}/api/v1/sessions/{id}"))
         .send()
         .await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_diverging_session_says_so_with_the_reason_and_keeps_its_last_frame() {
+    let server = start().await;
+    let base = format!("http://{}", server.addr);
+    let client = reqwest::Client::new();
+    let mut runaway = spec(5);
+    runaway["springs"]["stiffness"] = json!(20.0);
+    runaway["run"]["divergence_stretch"] = json!(1.02);
+    let s = create(&client, &base, json!({ "spec": runaway, "mode": "batch" })).await;
+    let id = s["id"].as_str().expect("id").to_string();
+    let mut ws = connect(server.addr, &id).await;
+    let status = next_matching(&mut ws, Duration::from_secs(10), |m| {
+        json_of(m).is_some_and(|v| v["type"] == "status" && v["status"] == "diverged")
+    })
+    .await;
+    let v = json_of(&status).expect("json");
+    assert!(
+        v["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("divergence_stretch")),
+        "{v}"
+    );
+    let info: Value = client
+        .get(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(info["status"], "diverged");
+    assert!(
+        info["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("particle (")),
+        "{info}"
+    );
+    let frame: Value = client
+        .get(format!("{base}/api/v1/sessions/{id}/frame"))
+        .send()
+        .await
+        .expect("frame")
+        .json()
+        .await
+        .expect("json");
+    let positions = frame["positions"].as_array().expect("positions");
+    assert_eq!(positions.len(), 25);
+    assert!(
+        positions
+            .iter()
+            .flat_map(|p| p.as_array().expect("xyz"))
+            .all(|c| c.as_f64().is_some_and(f64::is_finite))
+    );
+    // Control of an ended session is refused with 409.
+    let r = client
+        .post(format!("{base}/api/v1/sessions/{id}/pause"))
+        .send()
+        .await
+        .expect("pause");
+    assert_eq!(r.status(), 409);
 }

@@ -1,6 +1,7 @@
 //! The `telar` command line: `serve`, `run`, `validate`, `bench`.
 
 mod bench;
+mod healthcheck;
 mod load;
 mod run;
 mod serve;
@@ -50,11 +51,17 @@ pub fn init_tracing(format: LogFormat, default_level: &str) {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Serve the REST API, the WebSocket stream and the viewer.
+    /// Serve the REST API and the WebSocket stream of live sessions.
     Serve(serve::ServeArgs),
     /// Load benchmark: realtime sessions with WebSocket clients, measured
     /// from the clients.
     Load(load::LoadArgs),
+    /// Exit 0 if the server at --addr answers /healthz (for containers).
+    Healthcheck {
+        /// The server's address.
+        #[arg(long, env = "TELAR_ADDR", default_value = "127.0.0.1:8080")]
+        addr: std::net::SocketAddr,
+    },
     /// Run a spec to its end: trajectory.xyz, series.csv, summary.json.
     Run {
         /// The cloth spec (JSON).
@@ -110,6 +117,7 @@ pub fn main(cli: Cli) -> ExitCode {
     match cli.command {
         Command::Serve(args) => serve::serve(args),
         Command::Load(args) => load::load(args),
+        Command::Healthcheck { addr } => healthcheck::healthcheck(addr),
         Command::Run {
             spec,
             out,

@@ -1,0 +1,27 @@
+# telar: the cloth simulation server.
+#   docker build -t telar .
+#   docker run --rm -p 8080:8080 -v telar-data:/data telar
+# Build stage: the release binary (x86 builds target x86-64-v3, see .cargo/config.toml).
+FROM rust:1-slim-bookworm AS build
+WORKDIR /src
+COPY Cargo.toml Cargo.lock ./
+COPY .cargo .cargo
+COPY src src
+RUN cargo build --release --locked
+
+# Runtime: the binary and the API description, a non-root user, /data as a volume.
+FROM debian:bookworm-slim
+RUN useradd --system --uid 10001 --user-group --home-dir /data --no-create-home telar \
+ && mkdir -p /data \
+ && chown telar:telar /data
+COPY --from=build /src/target/release/telar /usr/local/bin/telar
+COPY api /usr/share/telar/api
+ENV TELAR_ADDR=0.0.0.0:8080 \
+    TELAR_DATA_DIR=/data
+USER telar
+WORKDIR /data
+VOLUME ["/data"]
+EXPOSE 8080
+HEALTHCHECK --interval=15s --timeout=3s --start-period=5s --retries=3 CMD ["telar", "healthcheck"]
+ENTRYPOINT ["telar"]
+CMD ["serve", "--addr", "0.0.0.0:8080"]
