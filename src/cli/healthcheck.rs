@@ -15,7 +15,7 @@ pub fn healthcheck(addr: SocketAddr) -> ExitCode {
         addr
     };
     match ask(target) {
-        Ok(status) if status == 200 => ExitCode::SUCCESS,
+        Ok(200) => ExitCode::SUCCESS,
         Ok(status) => {
             eprintln!("unhealthy: /healthz at {target} answered {status}");
             ExitCode::FAILURE

@@ -31,7 +31,7 @@ impl GustWalk {
 
     /// Advance `u` if step `step` is a move of the walk; true if it moved.
     pub fn before_step(&mut self, step: u64, u: &mut Vector3<f64>) -> bool {
-        if step == 0 || step % self.params.every_steps != 0 {
+        if step == 0 || !step.is_multiple_of(self.params.every_steps) {
             return false;
         }
         for c in 0..3 {
