@@ -31,7 +31,7 @@ info:
     `j` (0 to `ny - 1`); its flat index, used in `pinned` lists, `triangles`
     and the binary frame, is `j * nx + i`.
 
-    **Errors.** Every error (except 405, below) has one JSON shape,
+    **Errors.** Every error has one JSON shape,
     [`Error`](#/components/schemas/Error):
     `{"error": {"code": "...", "message": "...", "field": "..."}}`.
     `code` is stable and meant for programs; `message` is for people and
@@ -53,14 +53,11 @@ info:
     | 422 | `invalid_body` | JSON of the wrong shape: unknown field, missing field, wrong type |
     | 422 | `invalid_spec` | a cloth spec that breaks a rule; the message lists every problem, `field` names the first |
     | 422 | `invalid_value` | a value out of its range (`speed`, `fps`, `threads`, `record`, a grid index, a wind or drag value) or over a per-session limit |
-    | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session; also a new session while the server shuts down |
+    | 405 | `method_not_allowed` | a method the path does not take (`PUT /api/v1/sessions`) |
+    | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session |
     | 429 | `busy` | a session has too many control operations waiting (64) |
     | 503 | `unavailable` | a session did not answer a control operation within 10 s |
-    | 503 | `shutting_down` | `/readyz` while the server shuts down |
-
-    A request with a method that a path does not take (`PUT /api/v1/sessions`)
-    is answered `405 Method Not Allowed` with an empty body and an `Allow`
-    header, by the HTTP framework.
+    | 503 | `shutting_down` | `/readyz`, or a new session, while the server shuts down |
 
     **Bodies** are checked in this order: content type (415), size (413),
     JSON syntax (400), shape (422 `invalid_body`); only then the session
@@ -243,8 +240,9 @@ paths:
         problem is in the message, the first one's path, prefixed `spec.`, in
         `field`), 422 `invalid_value` for `speed`, `fps`, `threads`,
         `record` out of range or more particles than the per-session limit
-        (`field` `spec.grid`), and 429 `limit_reached` when the session or
-        total-particle limit would be passed or the server is shutting down.
+        (`field` `spec.grid`), 429 `limit_reached` when the session or
+        total-particle limit would be passed, and 503 `shutting_down` once the
+        server has begun to shut down.
       requestBody:
         required: true
         content:
@@ -329,7 +327,7 @@ paths:
                       message: "record: only batch sessions record"
                       field: record
         '429':
-          description: A server-wide limit would be passed, or the server is shutting down.
+          description: A server-wide limit would be passed.
           content:
             application/json:
               schema:
@@ -339,7 +337,13 @@ paths:
                   code: limit_reached
                   message: 32 sessions are open, the limit; delete one first
         '503':
-          $ref: '#/components/responses/Unavailable'
+          description: The server is shutting down and takes no new sessions.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: shutting_down, message: the server is shutting down }
 
   /api/v1/sessions/{id}:
     parameters:
@@ -1046,6 +1050,7 @@ components:
                 - not_websocket
                 - forbidden_origin
                 - not_found
+                - method_not_allowed
                 - session_ended
                 - not_ready
                 - body_too_large

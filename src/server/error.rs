@@ -81,6 +81,11 @@ impl From<SessionError> for ApiError {
             SessionError::Ended(..) => {
                 ApiError::new(StatusCode::CONFLICT, "session_ended", e.to_string())
             }
+            SessionError::ShuttingDown => ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "shutting_down",
+                e.to_string(),
+            ),
             SessionError::Busy(_) => {
                 ApiError::new(StatusCode::TOO_MANY_REQUESTS, "busy", e.to_string())
             }

@@ -95,6 +95,8 @@ fn parse_client_message(text: &str) -> Result<ClientMessage, ApiError> {
 struct Subscription {
     every: u64,
     min_interval: Duration,
+    /// The cap as the client gave it, for the answer.
+    max_fps: Option<f64>,
     positions: bool,
     strain: bool,
     observables: bool,
@@ -105,6 +107,7 @@ impl Default for Subscription {
         Self {
             every: 1,
             min_interval: Duration::ZERO,
+            max_fps: None,
             positions: true,
             strain: true,
             observables: true,
@@ -393,6 +396,7 @@ async fn handle_text(session: &Session, sub: &mut Subscription, t: &str) -> Opti
                     return Some(error_message(&e, None));
                 }
                 sub.min_interval = Duration::from_secs_f64(1.0 / f);
+                sub.max_fps = Some(f);
             }
             if let Some(fs) = fields {
                 sub.positions = fs.contains(&FieldName::Positions);
@@ -407,12 +411,10 @@ async fn handle_text(session: &Session, sub: &mut Subscription, t: &str) -> Opti
             .into_iter()
             .flatten()
             .collect();
-            let max_fps =
-                (!sub.min_interval.is_zero()).then(|| 1.0 / sub.min_interval.as_secs_f64());
             Some(text(&json!({
                 "type": "subscribed",
                 "every": sub.every,
-                "max_fps": max_fps,
+                "max_fps": sub.max_fps,
                 "fields": names,
             })))
         }

@@ -175,6 +175,8 @@ pub enum SessionError {
     Invalid { field: String, message: String },
     #[error("{0}")]
     Limit(String),
+    #[error("the server is shutting down")]
+    ShuttingDown,
     #[error("session {0} has ended ({1})")]
     Ended(String, &'static str),
     #[error("session {0} is busy: too many control operations waiting")]
@@ -338,7 +340,7 @@ impl Registry {
     /// start its worker.
     pub fn create(&self, req: CreateRequest) -> Result<Arc<Session>, SessionError> {
         if self.shutting_down.load(Ordering::Acquire) {
-            return Err(SessionError::Limit("the server is shutting down".into()));
+            return Err(SessionError::ShuttingDown);
         }
         let params = Params::from_spec(&req.spec).map_err(SessionError::InvalidSpec)?;
         let invalid = |field: &str, message: String| SessionError::Invalid {
