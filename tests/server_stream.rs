@@ -440,3 +440,76 @@ async fn a_diverging_session_says_so_with_the_reason_and_keeps_its_last_frame() 
         .expect("pause");
     assert_eq!(r.status(), 409);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_recorded_batch_session_offers_its_three_files_once_finished() {
+    let server = start().await;
+    let base = format!("http://{}", server.addr);
+    let client = reqwest::Client::new();
+    let mut short = spec(4);
+    short["run"]["duration"] = json!(0.2);
+    short["run"]["record_interval"] = json!(0.02);
+    let s = create(
+        &client,
+        &base,
+        json!({ "spec": short, "mode": "batch", "record": true }),
+    )
+    .await;
+    let id = s["id"].as_str().expect("id").to_string();
+    let start = Instant::now();
+    loop {
+        let info: Value = client
+            .get(format!("{base}/api/v1/sessions/{id}"))
+            .send()
+            .await
+            .expect("get")
+            .json()
+            .await
+            .expect("json");
+        if info["status"] == "finished" {
+            assert_eq!(info["step"], 200);
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "finishes: {info}"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let get = |name: &str| {
+        client
+            .get(format!("{base}/api/v1/sessions/{id}/files/{name}"))
+            .send()
+    };
+    let summary: Value = get("summary.json")
+        .await
+        .expect("summary")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(summary["status"], "finished");
+    assert_eq!(summary["frames"], 11);
+    let csv = get("series.csv")
+        .await
+        .expect("csv")
+        .text()
+        .await
+        .expect("text");
+    assert_eq!(csv.lines().count(), 12);
+    let r = get("trajectory.xyz").await.expect("xyz");
+    assert_eq!(
+        r.headers()["content-disposition"],
+        format!("attachment; filename=\"{id}-trajectory.xyz\"")
+    );
+    let xyz = r.text().await.expect("text");
+    assert_eq!(xyz.lines().count(), 11 * 18);
+    let ready: Value = client
+        .get(format!("{base}/readyz"))
+        .send()
+        .await
+        .expect("readyz")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(ready["status"], "ready");
+}
