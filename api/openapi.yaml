@@ -112,6 +112,52 @@ tags:
     description: The WebSocket stream of a session; protocol in `api/stream.md`.
 
 paths:
+  /:
+    get:
+      tags: [viewer]
+      operationId: viewer
+      summary: The browser viewer
+      description: The viewer's page, embedded in the binary.
+      responses:
+        '200':
+          description: The page.
+          content:
+            text/html:
+              schema:
+                type: string
+
+  /static/{name}:
+    get:
+      tags: [viewer]
+      operationId: viewerFile
+      summary: One of the viewer's files
+      description: A script, style sheet or other file of the viewer, by name (never a path).
+      parameters:
+        - name: name
+          in: path
+          required: true
+          description: The file's name, e.g. `app.js`.
+          schema:
+            type: string
+      responses:
+        '200':
+          description: The file, with its content type.
+          content:
+            text/javascript:
+              schema:
+                type: string
+            text/css:
+              schema:
+                type: string
+        '404':
+          description: No viewer file of that name.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_found, message: 'no viewer file "x.js"' }
+
   /healthz:
     get:
       tags: [health]

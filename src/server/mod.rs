@@ -2,6 +2,7 @@
 //! metrics, graceful shutdown. Handlers never step physics: they talk to
 //! session workers through `session`.
 
+mod assets;
 mod error;
 mod json;
 mod routes;

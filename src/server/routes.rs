@@ -22,6 +22,8 @@ use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
 /// Every route: method, path, handler. The router is built from this table.
 pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
     vec![
+        ("get", "/", get(super::assets::index)),
+        ("get", "/static/{name}", get(super::assets::file)),
         ("get", "/healthz", get(healthz)),
         ("get", "/readyz", get(readyz)),
         ("get", "/metrics", get(metrics)),
