@@ -513,3 +513,40 @@ async fn a_recorded_batch_session_offers_its_three_files_once_finished() {
         .expect("json");
     assert_eq!(ready["status"], "ready");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_batch_session_that_stops_at_rest_finishes_early_without_recording() {
+    let server = start().await;
+    let base = format!("http://{}", server.addr);
+    let client = reqwest::Client::new();
+    let mut calm = spec(4);
+    calm["damping"] = json!(20.0);
+    calm["run"] = json!({ "duration": 50.0, "record_interval": 0.01, "stop_at_rest": true,
+        "rest": { "kinetic_per_particle": 1e-8, "gravity_change": 1e-6, "window": 0.1 } });
+    let s = create(&client, &base, json!({ "spec": calm, "mode": "batch" })).await;
+    let id = s["id"].as_str().expect("id").to_string();
+    let start = Instant::now();
+    let info = loop {
+        let info: Value = client
+            .get(format!("{base}/api/v1/sessions/{id}"))
+            .send()
+            .await
+            .expect("get")
+            .json()
+            .await
+            .expect("json");
+        if info["status"] == "finished" {
+            break info;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "finishes: {info}"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    let t = info["time"].as_f64().expect("time");
+    assert!(
+        t > 0.1 && t < 50.0,
+        "stopped at rest at t = {t} s, before the 50 s duration"
+    );
+}

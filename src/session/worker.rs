@@ -14,7 +14,7 @@ use super::{
     Ack, Command, Control, CreateRequest, Event, Frame, Live, Mode, Session, SessionError, Status,
     lock,
 };
-use crate::cloth::{ClothSpec, Observer, Params, Simulation};
+use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation};
 use crate::run::{Recorder, RunStatus};
 
 /// Control operations that may wait for a worker.
@@ -63,6 +63,7 @@ pub(super) fn start(
         clients: AtomicUsize::new(0),
         last_seen: Mutex::new(Instant::now()),
     });
+    let rest = RestDetector::new(params.rest, params.particles());
     let worker = Worker {
         id: id.clone(),
         spec: req.spec,
@@ -82,6 +83,7 @@ pub(super) fn start(
         recording,
         status: Status::Running,
         seq: 0,
+        rest,
     };
     let handle = std::thread::Builder::new()
         .name(format!("telar-{id}"))
@@ -116,6 +118,9 @@ struct Worker {
     recording: Option<PathBuf>,
     status: Status,
     seq: u64,
+    /// Rest detection for batch sessions that do not record (a recorder
+    /// has its own).
+    rest: RestDetector,
 }
 
 impl Worker {
@@ -247,6 +252,9 @@ impl Worker {
             },
             None => {
                 let o = self.observer.observe(&self.sim);
+                // Batch frames come every `record_every` steps, the rest
+                // detector's clock.
+                at_rest = self.mode == Mode::Batch && self.rest.push(&o);
                 (
                     o,
                     self.observer
@@ -388,6 +396,7 @@ impl Worker {
             }
             Control::Reset => {
                 self.sim = Simulation::new(self.params.clone(), self.threads);
+                self.rest = RestDetector::new(self.params.rest, self.params.particles());
                 self.publish_pins();
                 self.publish();
             }
