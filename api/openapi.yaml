@@ -19,8 +19,8 @@ info:
     goes idle or the server shuts down (`run.duration` does not end it). A
     `batch` session steps as fast as it can, publishes a frame every
     `run.record_interval` s of simulated time, and ends as `finished` after
-    `run.duration` (or earlier, when recorded with `run.stop_at_rest`, once
-    the cloth is at rest). Only a batch session may `record` its run to
+    `run.duration` (or earlier, with `run.stop_at_rest`, once the cloth is
+    at rest). Only a batch session may `record` its run to
     `trajectory.xyz`, `series.csv` and `summary.json`, downloadable from
     `/api/v1/sessions/{id}/files/{name}`.
 
@@ -1476,8 +1476,7 @@ components:
           type: boolean
           description: |
             End the run as soon as the cloth is at rest (see `rest`). In the
-            server, rest is detected on recorded batch sessions
-            (`record: true`).
+            server this applies to batch sessions; realtime ones run on.
           default: false
         rest:
           $ref: '#/components/schemas/RestSpec'
