@@ -64,14 +64,17 @@ pub fn app(state: AppState) -> Router {
         .with_state(state)
 }
 
-/// Stop idle sessions now and then.
+/// Now and then, stop sessions that nobody has watched or asked about for
+/// the idle timeout (realtime ones, and batch ones that have ended).
 async fn reap_idle(state: AppState) {
     let mut tick = tokio::time::interval(Duration::from_secs(5));
     loop {
         tick.tick().await;
         let timeout = state.registry.limits.idle_timeout;
         for s in state.registry.list() {
-            if s.idle_for().is_some_and(|idle| idle > timeout) {
+            // A batch run that is still going is working, not idle.
+            let working = s.mode == crate::session::Mode::Batch && !s.live().status.is_final();
+            if !working && s.idle_for().is_some_and(|idle| idle > timeout) {
                 tracing::info!(id = %s.id, "stopping an idle session");
                 if let Some(s) = state.registry.remove(&s.id) {
                     tokio::task::spawn_blocking(move || s.stop_and_join());
