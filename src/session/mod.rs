@@ -41,7 +41,8 @@ pub struct Limits {
     pub max_body_bytes: usize,
     /// WebSocket message from a client, bytes.
     pub max_ws_message_bytes: usize,
-    /// A session with no client and no request for this long is stopped.
+    /// A session with no client and no request for this long is stopped
+    /// (batch runs still in progress are spared).
     pub idle_timeout: Duration,
     /// Largest realtime speed factor.
     pub max_speed: f64,
