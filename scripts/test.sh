@@ -1,13 +1,19 @@
 #!/usr/bin/env bash
 # The whole check of the crate, run from the repository root:
 #
-#   scripts/test.sh                    fmt, clippy, tests, then the trajectory check
+#   scripts/test.sh                    fmt, clippy, tests, the trajectory check,
+#                                      then the viewer's end-to-end test
 #   scripts/test.sh --trajectory-only  only the trajectory check
 #
 # The trajectory check runs a short example and reads its trajectory.xyz
 # with OVITO and ASE (scripts/check_trajectory.py), from a virtual
 # environment in .venv that this script creates and fills when needed.
 # PYTHON picks the interpreter that creates .venv (default python3).
+#
+# The viewer's end-to-end test (tests/e2e/viewer.test.mjs) drives the
+# browser viewer in headless Debian chromium (/usr/bin/chromium, or
+# CHROMIUM) through playwright-core, installed into tests/e2e/node_modules
+# by npm ci; it needs node (20 or later) and npm.
 set -euo pipefail
 
 if [[ ! -f Cargo.toml || ! -f scripts/check_trajectory.py ]]; then
@@ -51,8 +57,11 @@ if [[ $lint_and_test == 1 ]]; then
 fi
 
 # (c) A short run, read back by OVITO and ASE.
-step "cargo build"
-cargo build
+# `cargo test` has just built target/debug/telar for the integration tests.
+if [[ $lint_and_test == 0 || ! -x target/debug/telar ]]; then
+    step "cargo build"
+    cargo build
+fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 "$py" - examples/two-corners.json "$tmp/spec.json" <<'EOF'
@@ -65,3 +74,10 @@ step "telar run (examples/two-corners.json, run.duration 0.05 s, record_interval
 target/debug/telar run "$tmp/spec.json" --out "$tmp/out" --quiet
 step "scripts/check_trajectory.py"
 "$py" scripts/check_trajectory.py "$tmp/out"
+
+# (d) The browser viewer, end to end, against the server just built.
+if [[ $lint_and_test == 1 ]]; then
+    step "viewer end-to-end test (tests/e2e, headless chromium)"
+    (cd tests/e2e && npm ci --no-audit --no-fund)
+    TELAR_BIN=target/debug/telar node --test tests/e2e/viewer.test.mjs
+fi

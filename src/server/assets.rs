@@ -9,11 +9,38 @@ use axum::response::{IntoResponse, Response};
 use super::ApiError;
 
 /// Name, content type, bytes.
-const FILES: &[(&str, &str, &[u8])] = &[(
-    "index.html",
-    "text/html; charset=utf-8",
-    include_bytes!("../../static/index.html"),
-)];
+const FILES: &[(&str, &str, &[u8])] = &[
+    (
+        "index.html",
+        "text/html; charset=utf-8",
+        include_bytes!("../../static/index.html"),
+    ),
+    (
+        "style.css",
+        "text/css; charset=utf-8",
+        include_bytes!("../../static/style.css"),
+    ),
+    (
+        "app.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/app.js"),
+    ),
+    (
+        "render.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/render.js"),
+    ),
+    (
+        "charts.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/charts.js"),
+    ),
+    (
+        "presets.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/presets.js"),
+    ),
+];
 
 fn serve(name: &str) -> Response {
     match FILES.iter().find(|(n, _, _)| *n == name) {

@@ -1,0 +1,303 @@
+// End-to-end test of the browser viewer: the built server, Debian's
+// chromium (headless, through playwright-core; no downloaded browser).
+//
+//   (cd tests/e2e && npm ci) && TELAR_BIN=target/debug/telar node --test tests/e2e/
+//
+// TELAR_BIN: the server binary (default target/debug/telar, from the
+// repository root); CHROMIUM: the browser (default /usr/bin/chromium).
+
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import { mkdtempSync, mkdirSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join, resolve, dirname } from "node:path";
+import { fileURLToPath } from "node:url";
+import net from "node:net";
+import { chromium } from "playwright-core";
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = resolve(here, "../..");
+const bin = resolve(root, process.env.TELAR_BIN || "target/debug/telar");
+const shots = join(here, "screenshots");
+mkdirSync(shots, { recursive: true });
+
+let server, base, browser, dataDir, profileDir; // browser: a BrowserContext
+
+function freePort() {
+  return new Promise((ok, fail) => {
+    const s = net.createServer();
+    s.listen(0, "127.0.0.1", () => {
+      const { port } = s.address();
+      s.close(() => ok(port));
+    });
+    s.on("error", fail);
+  });
+}
+
+async function startServer() {
+  const port = await freePort();
+  dataDir = mkdtempSync(join(tmpdir(), "telar-e2e-data-"));
+  server = spawn(bin, ["serve", "--addr", `127.0.0.1:${port}`, "--data-dir", dataDir], {
+    stdio: ["ignore", "ignore", "pipe"],
+  });
+  await new Promise((ok, fail) => {
+    let err = "";
+    const timer = setTimeout(() => fail(new Error(`server did not start: ${err}`)), 20000);
+    server.stderr.on("data", (d) => {
+      err += d;
+      if (err.includes("telar: listening on")) {
+        clearTimeout(timer);
+        ok();
+      }
+    });
+    server.on("exit", (code) => fail(new Error(`server exited (${code}): ${err}`)));
+  });
+  base = `http://127.0.0.1:${port}`;
+}
+
+async function rest(path, opts) {
+  const r = await fetch(base + path, opts);
+  return r.json();
+}
+
+async function until(what, fn, timeout = 15000, every = 100) {
+  const end = Date.now() + timeout;
+  let last;
+  while (Date.now() < end) {
+    last = await fn();
+    if (last) return last;
+    await new Promise((r) => setTimeout(r, every));
+  }
+  throw new Error(`timed out waiting for ${what} (last: ${JSON.stringify(last)})`);
+}
+
+async function newPage(problems) {
+  const page = await browser.newPage();
+  await page.setViewportSize({ width: 1400, height: 900 });
+  page.on("console", (m) => {
+    if (m.type() === "error") problems.push(`console error: ${m.text()}`);
+  });
+  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+  return page;
+}
+
+async function createFromPreset(page, preset) {
+  await page.goto(base + "/");
+  await page.selectOption("#preset", preset);
+  await page.click("#create");
+  await page.waitForFunction(() => window.telar.sessionId && window.telar.framesDrawn > 3, null, { timeout: 15000 });
+  const id = await page.evaluate(() => window.telar.sessionId);
+  assert.match(page.url(), new RegExp(`[?&]session=${id}`));
+  return id;
+}
+
+// Pixels of the canvas that differ from the background, and a hash-like
+// sample for comparing two frames.
+async function canvasStats(page, file) {
+  const png = await page.locator("#gl").screenshot({ path: join(shots, file) });
+  return page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = "data:image/png;base64," + b64;
+    await img.decode();
+    const c = new OffscreenCanvas(img.width, img.height);
+    const g = c.getContext("2d");
+    g.drawImage(img, 0, 0);
+    const d = g.getImageData(0, 0, img.width, img.height).data;
+    const bg = [d[0], d[1], d[2]];
+    let lit = 0;
+    const sample = [];
+    for (let k = 0; k < d.length; k += 4) {
+      if (Math.abs(d[k] - bg[0]) + Math.abs(d[k + 1] - bg[1]) + Math.abs(d[k + 2] - bg[2]) > 24) lit++;
+      if (k % 4000 === 0) sample.push(d[k], d[k + 1], d[k + 2]);
+    }
+    return { lit, total: d.length / 4, sample };
+  }, png.toString("base64"));
+}
+
+before(async () => {
+  await startServer();
+  profileDir = mkdtempSync(join(tmpdir(), "telar-e2e-profile-"));
+  // playwright-core refuses --user-data-dir in args: a fresh profile
+  // directory goes through launchPersistentContext instead.
+  browser = await chromium.launchPersistentContext(profileDir, {
+    executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+    headless: true,
+    args: [
+      "--headless",
+      "--no-sandbox",
+      "--disable-gpu",
+      "--disable-quic",
+      "--no-first-run",
+      "--disable-background-networking",
+      "--disable-component-update",
+      "--disable-sync",
+      // WebGL without a GPU: ANGLE on SwiftShader (software).
+      "--use-angle=swiftshader",
+      "--enable-unsafe-swiftshader",
+    ],
+  });
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  if (server) server.kill("SIGTERM");
+  for (const d of [dataDir, profileDir]) if (d) rmSync(d, { recursive: true, force: true });
+});
+
+test("viewer: create, draw, wind, pin, drag", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  const id = await createFromPreset(page, "two-corners");
+
+  // The cloth is drawn, and it moves.
+  await page.waitForTimeout(300);
+  const a = await canvasStats(page, "frame-a.png");
+  await page.waitForTimeout(400);
+  const b = await canvasStats(page, "frame-b.png");
+  assert.ok(a.lit > 0.02 * a.total, `the canvas is almost blank (${a.lit} of ${a.total} pixels lit)`);
+  assert.notDeepEqual(a.sample, b.sample, "two frames 0.4 s apart look the same");
+
+  // A wind change, acknowledged on the page.
+  await page.fill("#wind-visc", "0.5");
+  await page.locator("#wind-speed").fill("3");
+  await page.click("#wind-apply");
+  await page.waitForSelector('#acks li[data-op="wind"][data-state="applied"]', { timeout: 10000 });
+  assert.equal(await page.evaluate(() => window.telar.lastAck && window.telar.lastAck.op), "wind");
+
+  // Let the swing die down a little, then click the bottom middle particle
+  // (7, 14) to pin it.
+  await page.waitForTimeout(1000);
+  const nx = 15;
+  const pinK = 14 * nx + 7;
+  const at = await page.evaluate((k) => window.telar.screenOf(k), pinK);
+  await page.mouse.click(at[0], at[1]);
+  // The particle nearest the click when it came (the cloth moves).
+  const pinnedK = await page.evaluate(() => window.telar.lastClickPick);
+  assert.ok(pinnedK >= 0, "the click picked no particle");
+  await until("the pin on the server", async () => (await rest(`/api/v1/sessions/${id}`)).pinned.includes(pinnedK));
+  await page.waitForFunction((k) => window.telar.pinned.includes(k), pinnedK);
+
+  // Ctrl-drag the bottom left corner (0, 14) 120 px right and 80 px up.
+  const dragK = 14 * nx;
+  const before = (await rest(`/api/v1/sessions/${id}/frame`)).positions[dragK];
+  const from = await page.evaluate((k) => window.telar.screenOf(k), dragK);
+  await page.keyboard.down("Control");
+  await page.mouse.move(from[0], from[1]);
+  await page.mouse.down();
+  for (let s = 1; s <= 10; s++) {
+    await page.mouse.move(from[0] + 12 * s, from[1] - 8 * s);
+    await page.waitForTimeout(30);
+  }
+  await page.waitForTimeout(200);
+  const target = await page.evaluate(() => window.telar.lastDragTarget);
+  assert.equal(target.index, dragK);
+  const held = await until("the dragged particle near its target", async () => {
+    const p = (await rest(`/api/v1/sessions/${id}/frame`)).positions[dragK];
+    const d = Math.hypot(p[0] - target.target[0], p[1] - target.target[1], p[2] - target.target[2]);
+    return d < 0.1 ? p : null;
+  });
+  await page.locator("#gl").screenshot({ path: join(shots, "viewer-drag.png") });
+  await page.mouse.up();
+  await page.keyboard.up("Control");
+  const moved = Math.hypot(held[0] - before[0], held[1] - before[1], held[2] - before[2]);
+  assert.ok(moved > 0.1, `the dragged particle moved only ${moved} m`);
+  await page.waitForSelector('#acks li[data-op="release"][data-state="applied"]', { timeout: 10000 });
+
+  // Keyboard: space pauses.
+  await page.locator("#gl").focus();
+  await page.keyboard.press(" ");
+  await until("paused", async () => (await rest(`/api/v1/sessions/${id}`)).status === "paused");
+  await page.waitForFunction(() => window.telar.status === "paused");
+  await page.keyboard.press(" ");
+  await until("running", async () => (await rest(`/api/v1/sessions/${id}`)).status === "running");
+
+  await page.screenshot({ path: join(shots, "viewer.png") });
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
+test("viewer: validation error beside its field; ?session= joins; reconnects; divergence shown", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  await page.goto(base + "/");
+  const spec = JSON.parse(await page.inputValue("#spec"));
+  spec.grid.nx = 0;
+  await page.fill("#spec", JSON.stringify(spec, null, 2));
+  await page.click("#create");
+  await page.waitForFunction(() => document.getElementById("err-spec").textContent.includes("spec.grid.nx"));
+  const made = await rest("/api/v1/sessions", {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({ spec: { ...spec, grid: { ...spec.grid, nx: 8 } }, mode: "realtime" }),
+  });
+  await page.goto(`${base}/?session=${made.id}`);
+  await page.waitForFunction((id) => window.telar.sessionId === id && window.telar.framesDrawn > 2, made.id);
+  // A dropped connection comes back by itself.
+  const got = await page.evaluate(() => window.telar.framesReceived);
+  await page.evaluate(() => window.telar.dropConnection());
+  await page.waitForFunction(() => !window.telar.connected);
+  await page.waitForFunction((n) => window.telar.connected && window.telar.framesReceived > n + 5, got, { timeout: 10000 });
+  // Recreate at another speed: a new session with the same spec.
+  await page.fill("#speed-new", "2");
+  await page.click("#recreate");
+  await page.waitForFunction((id) => window.telar.sessionId !== id && window.telar.framesDrawn > 2, made.id);
+  const again = await page.evaluate(() => window.telar.sessionId);
+  assert.equal((await rest(`/api/v1/sessions/${again}`)).speed, 2);
+  assert.match(page.url(), new RegExp(`[?&]session=${again}`));
+  // A diverged session says so, with the reason.
+  const bad = await rest("/api/v1/sessions", {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({
+      spec: { ...spec, grid: { ...spec.grid, nx: 8 }, run: { ...spec.run, divergence_stretch: 1.01 } },
+      mode: "realtime",
+    }),
+  });
+  assert.ok(bad.id, JSON.stringify(bad));
+  await page.goto(`${base}/?session=${bad.id}`);
+  await page.waitForFunction(() => /DIVERGED.*stretched/.test(document.getElementById("banner").textContent), null, { timeout: 15000 });
+  assert.match(await page.textContent("#status-line"), /diverged/);
+  // 4xx answers show as console errors in chromium ("Failed to load
+  // resource"): the one deliberate 422 above is expected.
+  const rest_ = problems.filter((p) => !/status of 422/.test(p));
+  assert.deepEqual(rest_, []);
+  await page.close();
+});
+
+test("viewer: every preset is accepted and drawn", async () => {
+  const { PRESETS } = await import(resolve(root, "static/presets.js"));
+  const problems = [];
+  const page = await newPage(problems);
+  for (const p of PRESETS) {
+    const id = await createFromPreset(page, p.id);
+    await page.waitForTimeout(700);
+    const s = await rest(`/api/v1/sessions/${id}`);
+    assert.equal(s.status, "running", `preset ${p.id}: ${s.status} ${s.reason}`);
+    await page.locator("#gl").screenshot({ path: join(shots, `preset-${p.id}.png`) });
+    await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
+  }
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
+test("viewer: frames drawn per second, 64 x 64 at 60 fps on 1024 x 768", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  await page.setViewportSize({ width: 1400, height: 1000 });
+  await createFromPreset(page, "large");
+  await page.evaluate(() => window.telar.setCanvasSize(1024, 768));
+  await page.waitForTimeout(1000);
+  const [f0, r0, t0] = await page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now()]);
+  await page.waitForTimeout(5000);
+  const [f1, r1, t1] = await page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now()]);
+  const secs = (t1 - t0) / 1000;
+  const size = await page.evaluate(() => [document.getElementById("gl").width, document.getElementById("gl").height]);
+  console.log(
+    `viewer fps: ${((f1 - f0) / secs).toFixed(1)} frames drawn/s, ${((r1 - r0) / secs).toFixed(1)} frames received/s ` +
+      `(64 x 64 cloth streaming at 60 fps, canvas ${size[0]} x ${size[1]}, headless chromium, software WebGL)`,
+  );
+  assert.ok(f1 > f0, "no frames drawn");
+  assert.deepEqual(problems, []);
+  await page.close();
+});
