@@ -1,5 +1,7 @@
 // Live line charts over simulated time (Canvas 2D).
 
+import { fitCanvas } from "./canvas.js";
+
 export class Chart {
   // series: [{key, label, color}]
   constructor(canvas, title, unit, series, maxPoints = 1500) {
@@ -35,13 +37,8 @@ export class Chart {
     if (!this.dirty) return;
     this.dirty = false;
     const c = this.canvas;
+    fitCanvas(c);
     const dpr = window.devicePixelRatio || 1;
-    const W = Math.max(1, Math.round(c.clientWidth * dpr));
-    const H = Math.max(1, Math.round(c.clientHeight * dpr));
-    if (c.width !== W || c.height !== H) {
-      c.width = W;
-      c.height = H;
-    }
     const g = c.getContext("2d");
     g.setTransform(dpr, 0, 0, dpr, 0, 0);
     const w = c.clientWidth, h = c.clientHeight;

@@ -2,6 +2,8 @@
 // energy, optional overlays of particles and structural springs, pinned
 // particles marked; an orbit camera; picking and unprojection for the mouse.
 
+import { fitCanvas } from "./canvas.js";
+
 const MESH_VS = `#version 300 es
 layout(location = 0) in vec3 aPos;
 layout(location = 1) in vec3 aNormal;
@@ -328,15 +330,7 @@ export class ClothView {
   }
 
   resize() {
-    const c = this.canvas;
-    const dpr = window.devicePixelRatio || 1;
-    const w = Math.max(1, Math.round(c.clientWidth * dpr));
-    const h = Math.max(1, Math.round(c.clientHeight * dpr));
-    if (c.width !== w || c.height !== h) {
-      c.width = w;
-      c.height = h;
-      this.dirty = true;
-    }
+    if (fitCanvas(this.canvas)) this.dirty = true;
   }
 
   matrices() {

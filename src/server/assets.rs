@@ -31,6 +31,11 @@ const FILES: &[(&str, &str, &[u8])] = &[
         include_bytes!("../../static/render.js"),
     ),
     (
+        "canvas.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/canvas.js"),
+    ),
+    (
         "charts.js",
         "text/javascript; charset=utf-8",
         include_bytes!("../../static/charts.js"),
