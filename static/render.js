@@ -138,10 +138,21 @@ function mul(a, b) {
 
 const FOVY = (45 * Math.PI) / 180;
 
+// Whether WebGL is drawn in software (SwiftShader, llvmpipe): there,
+// multisampling costs several times the frame, so it is left off.
+function softwareWebGL() {
+  const gl = document.createElement("canvas").getContext("webgl2");
+  if (!gl) return false;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = info ? gl.getParameter(info.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
+  gl.getExtension("WEBGL_lose_context")?.loseContext();
+  return /swiftshader|llvmpipe|software/i.test(String(name));
+}
+
 export class ClothView {
   constructor(canvas) {
     this.canvas = canvas;
-    const gl = canvas.getContext("webgl2", { antialias: true, preserveDrawingBuffer: true });
+    const gl = canvas.getContext("webgl2", { antialias: !softwareWebGL() });
     if (!gl) throw new Error("this browser has no WebGL2; the viewer needs it");
     this.gl = gl;
     this.mesh = compile(gl, MESH_VS, MESH_FS);
