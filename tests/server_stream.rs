@@ -11,6 +11,10 @@ use telar::server::{AppState, ServerConfig, app};
 use telar::session::Limits;
 use tokio_tungstenite::tungstenite::Message;
 
+/// The tests here measure rates; they run one at a time so that one's
+/// batch session does not take the CPU another is timing.
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 struct Server {
     addr: SocketAddr,
     _data: tempfile::TempDir,
@@ -112,6 +116,7 @@ async fn next_frame(ws: &mut Ws) -> frame_codec::Decoded {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_session_streams_frames_and_obeys_live_control_until_deleted() {
+    let _serial = SERIAL.lock().await;
     let server = start().await;
     let base = format!("http://{}", server.addr);
     let client = reqwest::Client::new();
@@ -305,6 +310,7 @@ async fn read_rate(ws: &mut Ws, secs: f64) -> f64 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_client() {
+    let _serial = SERIAL.lock().await;
     let server = start().await;
     let base = format!("http://{}", server.addr);
     let client = reqwest::Client::new();
@@ -381,6 +387,7 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_diverging_session_says_so_with_the_reason_and_keeps_its_last_frame() {
+    let _serial = SERIAL.lock().await;
     let server = start().await;
     let base = format!("http://{}", server.addr);
     let client = reqwest::Client::new();
@@ -443,6 +450,7 @@ async fn a_diverging_session_says_so_with_the_reason_and_keeps_its_last_frame() 
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_recorded_batch_session_offers_its_three_files_once_finished() {
+    let _serial = SERIAL.lock().await;
     let server = start().await;
     let base = format!("http://{}", server.addr);
     let client = reqwest::Client::new();
@@ -516,6 +524,7 @@ async fn a_recorded_batch_session_offers_its_three_files_once_finished() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_batch_session_that_stops_at_rest_finishes_early_without_recording() {
+    let _serial = SERIAL.lock().await;
     let server = start().await;
     let base = format!("http://{}", server.addr);
     let client = reqwest::Client::new();
