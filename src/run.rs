@@ -9,7 +9,6 @@ use std::time::Instant;
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::cloth::params::stable_dt;
 use crate::cloth::{ClothSpec, Observables, Observer, Params, RestDetector, SimError, Simulation};
 use crate::io::atomic::write_atomic;
 use crate::io::csv::CsvWriter;
@@ -156,17 +155,7 @@ impl Recorder {
             springs: sim.mesh().springs.len(),
             frames,
             threads: sim.threads(),
-            dt_max: stable_dt(
-                p.method,
-                p.nx,
-                p.ny,
-                p.topology,
-                p.stiffness,
-                p.damper,
-                p.damping + p.viscosity,
-                p.mass,
-            )
-            .dt_max,
+            dt_max: p.stable_dt().dt_max,
             time_to_rest: self.rest.rest_time(),
             final_observables: last,
             error,

@@ -61,6 +61,12 @@ async fn create(client: &reqwest::Client, base: &str, body: Value) -> Value {
     r.json().await.expect("json")
 }
 
+/// GET a JSON answer.
+async fn get_json(client: &reqwest::Client, url: String) -> Value {
+    let r = client.get(url).send().await.expect("get");
+    r.json().await.expect("json")
+}
+
 type Ws =
     tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
@@ -220,14 +226,7 @@ async fn a_session_streams_frames_and_obeys_live_control_until_deleted() {
     assert_eq!(r.status(), 200);
     let paused_at: Value = r.json().await.expect("json");
     tokio::time::sleep(Duration::from_millis(300)).await;
-    let info: Value = client
-        .get(format!("{base}/api/v1/sessions/{id}"))
-        .send()
-        .await
-        .expect("get")
-        .json()
-        .await
-        .expect("json");
+    let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
     assert_eq!(info["status"], "paused");
     assert_eq!(info["step"], paused_at["step"]);
     let r = client
@@ -237,26 +236,12 @@ async fn a_session_streams_frames_and_obeys_live_control_until_deleted() {
         .expect("resume");
     assert_eq!(r.status(), 200);
     tokio::time::sleep(Duration::from_millis(300)).await;
-    let info: Value = client
-        .get(format!("{base}/api/v1/sessions/{id}"))
-        .send()
-        .await
-        .expect("get")
-        .json()
-        .await
-        .expect("json");
+    let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
     assert_eq!(info["status"], "running");
     assert!(info["step"].as_u64() > paused_at["step"].as_u64());
 
     // The latest frame as JSON.
-    let frame: Value = client
-        .get(format!("{base}/api/v1/sessions/{id}/frame"))
-        .send()
-        .await
-        .expect("frame")
-        .json()
-        .await
-        .expect("json");
+    let frame: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}/frame")).await;
     assert_eq!(frame["positions"].as_array().map(Vec::len), Some(36));
 
     // Delete: the socket closes cleanly with 1000.
@@ -325,14 +310,7 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
     let mut reader = connect(server.addr, &id).await;
     let _ = read_rate(&mut reader, 0.5).await;
     let alone = read_rate(&mut reader, 2.0).await;
-    let steps_alone: Value = client
-        .get(format!("{base}/api/v1/sessions/{id}"))
-        .send()
-        .await
-        .expect("get")
-        .json()
-        .await
-        .expect("json");
+    let steps_alone: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
 
     // A second client connects and never reads.
     let rss_before = resident_bytes();
@@ -341,14 +319,7 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
     // then measure.
     let _ = read_rate(&mut reader, 1.0).await;
     let with_stalled = read_rate(&mut reader, 3.0).await;
-    let info: Value = client
-        .get(format!("{base}/api/v1/sessions/{id}"))
-        .send()
-        .await
-        .expect("get")
-        .json()
-        .await
-        .expect("json");
+    let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
     assert!(
         (with_stalled - alone).abs() <= 0.1 * alone,
         "reader: {alone:.1} frames/s alone, {with_stalled:.1} with a stalled client"
@@ -408,14 +379,7 @@ async fn a_diverging_session_says_so_with_the_reason_and_keeps_its_last_frame() 
             .is_some_and(|r| r.contains("divergence_stretch")),
         "{v}"
     );
-    let info: Value = client
-        .get(format!("{base}/api/v1/sessions/{id}"))
-        .send()
-        .await
-        .expect("get")
-        .json()
-        .await
-        .expect("json");
+    let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
     assert_eq!(info["status"], "diverged");
     assert!(
         info["reason"]
@@ -423,14 +387,7 @@ async fn a_diverging_session_says_so_with_the_reason_and_keeps_its_last_frame() 
             .is_some_and(|r| r.contains("particle (")),
         "{info}"
     );
-    let frame: Value = client
-        .get(format!("{base}/api/v1/sessions/{id}/frame"))
-        .send()
-        .await
-        .expect("frame")
-        .json()
-        .await
-        .expect("json");
+    let frame: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}/frame")).await;
     let positions = frame["positions"].as_array().expect("positions");
     assert_eq!(positions.len(), 25);
     assert!(
@@ -466,14 +423,7 @@ async fn a_recorded_batch_session_offers_its_three_files_once_finished() {
     let id = s["id"].as_str().expect("id").to_string();
     let start = Instant::now();
     loop {
-        let info: Value = client
-            .get(format!("{base}/api/v1/sessions/{id}"))
-            .send()
-            .await
-            .expect("get")
-            .json()
-            .await
-            .expect("json");
+        let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
         if info["status"] == "finished" {
             assert_eq!(info["step"], 200);
             break;
@@ -511,14 +461,7 @@ async fn a_recorded_batch_session_offers_its_three_files_once_finished() {
     );
     let xyz = r.text().await.expect("text");
     assert_eq!(xyz.lines().count(), 11 * 18);
-    let ready: Value = client
-        .get(format!("{base}/readyz"))
-        .send()
-        .await
-        .expect("readyz")
-        .json()
-        .await
-        .expect("json");
+    let ready: Value = get_json(&client, format!("{base}/readyz")).await;
     assert_eq!(ready["status"], "ready");
 }
 
@@ -536,14 +479,7 @@ async fn a_batch_session_that_stops_at_rest_finishes_early_without_recording() {
     let id = s["id"].as_str().expect("id").to_string();
     let start = Instant::now();
     let info = loop {
-        let info: Value = client
-            .get(format!("{base}/api/v1/sessions/{id}"))
-            .send()
-            .await
-            .expect("get")
-            .json()
-            .await
-            .expect("json");
+        let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
         if info["status"] == "finished" {
             break info;
         }

@@ -95,23 +95,7 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 pub fn load(a: LoadArgs) -> ExitCode {
-    let runtime = match tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-    {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: cannot start the async runtime: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    match runtime.block_on(run(a)) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    super::block_on(run(a))
 }
 
 async fn run(a: LoadArgs) -> anyhow::Result<()> {

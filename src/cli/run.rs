@@ -4,7 +4,6 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::cloth::params::stable_dt;
 use crate::cloth::{ClothSpec, Params};
 use crate::run::{RunOptions, RunStatus};
 
@@ -75,16 +74,7 @@ pub fn validate(spec_path: &Path) -> ExitCode {
         Ok(x) => x,
         Err(code) => return code,
     };
-    let bound = stable_dt(
-        p.method,
-        p.nx,
-        p.ny,
-        p.topology,
-        p.stiffness,
-        p.damper,
-        p.damping + p.viscosity,
-        p.mass,
-    );
+    let bound = p.stable_dt();
     println!(
         "ok: {} x {} particles, {} pinned, topology {}, {} at dt = {:e} s (stable below {:.4e} s: {}), {} steps, a frame every {} steps",
         p.nx,

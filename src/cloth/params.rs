@@ -164,6 +164,20 @@ impl Params {
         self.nx * self.ny
     }
 
+    /// The explicit stability bound of this cloth and integrator.
+    pub fn stable_dt(&self) -> StableDt {
+        stable_dt(
+            self.method,
+            self.nx,
+            self.ny,
+            self.topology,
+            self.stiffness,
+            self.damper,
+            self.damping + self.viscosity,
+            self.mass,
+        )
+    }
+
     /// Parse JSON text into a spec and validate it.
     pub fn from_json(text: &str) -> Result<(ClothSpec, Params), SpecError> {
         let spec = parse_spec(text)?;
