@@ -269,16 +269,21 @@ test("viewer: every preset is accepted and drawn", async () => {
   const { PRESETS } = await import(resolve(root, "static/presets.js"));
   const problems = [];
   const page = await newPage(problems);
+  // A session is deleted only once the page has moved on to the next one:
+  // the page polls its own session, and a 404 would log a console error.
+  let previous = null;
   for (const p of PRESETS) {
     const id = await createFromPreset(page, p.id);
+    if (previous) await fetch(`${base}/api/v1/sessions/${previous}`, { method: "DELETE" });
+    previous = id;
     await page.waitForTimeout(700);
     const s = await rest(`/api/v1/sessions/${id}`);
     assert.equal(s.status, "running", `preset ${p.id}: ${s.status} ${s.reason}`);
     await page.locator("#gl").screenshot({ path: join(shots, `preset-${p.id}.png`) });
-    await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
   }
-  assert.deepEqual(problems, []);
   await page.close();
+  if (previous) await fetch(`${base}/api/v1/sessions/${previous}`, { method: "DELETE" });
+  assert.deepEqual(problems, []);
 });
 
 test("viewer: frames drawn per second, 64 x 64 at 60 fps on 1024 x 768", async () => {
