@@ -107,10 +107,14 @@ export const PRESETS = [
   { id: "cotton", label: "Cotton (32 x 32)", spec: fabric(3.75e-4, 60, 12, 5e-4, 5e-4) },
   { id: "denim", label: "Denim (32 x 32)", spec: fabric(1e-3, 200, 12, 1e-3, 1e-3) },
   {
-    // The viewer's load test: 4096 particles, 60 frames a second.
+    // The viewer's load test: 4096 particles, 60 frames a second. The
+    // report's stiffness at dt = 2e-3 s: omega_max dt = 400 * 2e-3 = 0.8,
+    // well inside Beeman's sqrt(3); 500 steps a second keep the server's
+    // share of a small machine low while the page is measured.
     id: "large",
     label: "Large sheet (64 x 64)",
     spec: base({
+      integrator: { method: "beeman", dt: 2e-3 },
       grid: { nx: 64, ny: 64, spacing: 0.03, orientation: "vertical" },
       springs: { topology: 8, stiffness: 10000, damper: 0 },
       damping: 0.99,

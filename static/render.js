@@ -51,20 +51,18 @@ layout(location = 0) in vec3 aPos;
 layout(location = 1) in float aPinned;
 uniform mat4 uMVP;
 uniform float uSize;
-uniform int uMode; // 0: every particle, 1: pinned only, 2: lines
 out float vPin;
 void main() {
   vPin = aPinned;
   gl_Position = uMVP * vec4(aPos, 1.0);
   gl_PointSize = aPinned > 0.5 ? uSize * 2.2 : uSize;
-  if (uMode == 1 && aPinned < 0.5) gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
 }`;
 
 const OVERLAY_FS = `#version 300 es
 precision highp float;
 precision highp int;
 in float vPin;
-uniform int uMode;
+uniform int uMode; // 0: points, 2: lines
 uniform vec4 uColor;
 uniform vec4 uPinColor;
 out vec4 outColor;
@@ -152,7 +150,9 @@ function softwareWebGL() {
 export class ClothView {
   constructor(canvas) {
     this.canvas = canvas;
-    const gl = canvas.getContext("webgl2", { antialias: !softwareWebGL() });
+    // Opaque (alpha: false): the page compositor copies the canvas instead
+    // of blending it.
+    const gl = canvas.getContext("webgl2", { antialias: !softwareWebGL(), alpha: false });
     if (!gl) throw new Error("this browser has no WebGL2; the viewer needs it");
     this.gl = gl;
     this.mesh = compile(gl, MESH_VS, MESH_FS);
@@ -218,6 +218,13 @@ export class ClothView {
     gl.bindVertexArray(this.pointVao);
     attr(0, this.posBuf, 3);
     attr(1, this.pinBuf, 1);
+    // The pinned particles' markers: an index list of just those, so a
+    // frame draws a handful of points rather than all n.
+    this.pinVao = gl.createVertexArray();
+    gl.bindVertexArray(this.pinVao);
+    attr(0, this.posBuf, 3);
+    attr(1, this.pinBuf, 1);
+    this.pinIdxBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.pinIdx, gl.DYNAMIC_DRAW);
     this.lineVao = gl.createVertexArray();
     gl.bindVertexArray(this.lineVao);
     attr(0, this.posBuf, 3);
@@ -225,18 +232,23 @@ export class ClothView {
     gl.vertexAttrib1f(1, 0);
     this.lineBuf = buf(gl.ELEMENT_ARRAY_BUFFER, new Uint32Array(lines), gl.STATIC_DRAW);
     gl.bindVertexArray(null);
-    this.buffers = [this.posBuf, this.normBuf, this.strainBuf, this.pinBuf, this.triBuf, this.lineBuf];
+    this.buffers = [this.posBuf, this.normBuf, this.strainBuf, this.pinBuf, this.pinIdxBuf, this.triBuf, this.lineBuf];
     this.fitted = false;
     this.hiSmooth = 0;
   }
 
   setPinned(list) {
+    const gl = this.gl;
     this.pinnedList = list.slice();
     this.pinnedFlags.fill(0);
     for (const k of list) if (k < this.n) this.pinnedFlags[k] = 1;
+    this.pinIdx = new Uint32Array(list.filter((k) => k < this.n));
     if (this.pinBuf) {
-      this.gl.bindBuffer(this.gl.ARRAY_BUFFER, this.pinBuf);
-      this.gl.bufferData(this.gl.ARRAY_BUFFER, this.pinnedFlags, this.gl.DYNAMIC_DRAW);
+      gl.bindBuffer(gl.ARRAY_BUFFER, this.pinBuf);
+      gl.bufferData(gl.ARRAY_BUFFER, this.pinnedFlags, gl.DYNAMIC_DRAW);
+      gl.bindVertexArray(this.pinVao);
+      gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, this.pinIdx, gl.DYNAMIC_DRAW);
+      gl.bindVertexArray(null);
     }
     this.dirty = true;
   }
@@ -405,9 +417,15 @@ export class ClothView {
     }
     // Pins on top of everything.
     gl.disable(gl.DEPTH_TEST);
-    gl.uniform1i(o.u.uMode, 1);
-    gl.drawArrays(gl.POINTS, 0, this.n);
+    if (this.pinIdx.length) {
+      gl.uniform1i(o.u.uMode, 0);
+      gl.bindVertexArray(this.pinVao);
+      gl.drawElements(gl.POINTS, this.pinIdx.length, gl.UNSIGNED_INT, 0);
+    }
     gl.bindVertexArray(null);
+    // Hand the frame to the rasteriser now rather than when the page is
+    // composited: with software WebGL that wait is most of a frame.
+    gl.flush();
   }
 
   // Particle k in CSS pixels from the canvas's top left, or null if behind.

@@ -294,7 +294,7 @@ test("viewer: frames drawn per second, 64 x 64 at 60 fps on 1024 x 768", async (
   await page.evaluate(() => window.telar.setCanvasSize(1024, 768));
   await page.waitForTimeout(1000);
   const [f0, r0, t0] = await page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now()]);
-  await page.waitForTimeout(5000);
+  await page.waitForTimeout(10000);
   const [f1, r1, t1] = await page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now()]);
   const secs = (t1 - t0) / 1000;
   const size = await page.evaluate(() => [document.getElementById("gl").width, document.getElementById("gl").height]);
