@@ -45,19 +45,19 @@ info:
     | 400 | `bad_path` | a path segment is not what it must be (`{i}` or `{j}` not an integer of 0 or more) |
     | 400 | `not_websocket` | the stream route was asked without a WebSocket upgrade |
     | 403 | `forbidden_origin` | a browser origin that may not open the stream |
-    | 404 | `not_found` | no such session, file or route |
+    | 404 | `not_found` | no such session, study, file or route |
     | 409 | `session_ended` | a control operation sent to a session that has ended |
-    | 409 | `not_ready` | `summary.json` asked for before the session has ended |
+    | 409 | `not_ready` | `summary.json` asked for before the session has ended, or a study's file while it runs |
     | 413 | `body_too_large` | the body is over the server's limit (1 MiB by default) |
     | 415 | `unsupported_media_type` | a body sent without `Content-Type: application/json` |
     | 422 | `invalid_body` | JSON of the wrong shape: unknown field, missing field, wrong type |
-    | 422 | `invalid_spec` | a cloth spec that breaks a rule; the message lists every problem, `field` names the first |
-    | 422 | `invalid_value` | a value out of its range (`speed`, `fps`, `threads`, `record`, a grid index, a wind or drag value) or over a per-session limit |
+    | 422 | `invalid_spec` | a cloth or study spec that breaks a rule; the message lists every problem, `field` names the first |
+    | 422 | `invalid_value` | a value out of its range (`speed`, `fps`, `threads`, `record`, a grid index, a wind or drag value, an unknown built-in study) or over a per-session or per-study limit |
     | 405 | `method_not_allowed` | a method the path does not take (`PUT /api/v1/sessions`) |
-    | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session |
+    | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session, studies running |
     | 429 | `busy` | a session has too many control operations waiting (64) |
     | 503 | `unavailable` | a session did not answer a control operation within 10 s |
-    | 503 | `shutting_down` | `/readyz`, or a new session, while the server shuts down |
+    | 503 | `shutting_down` | `/readyz`, or a new session or study, while the server shuts down |
 
     **Bodies** are checked in this order: content type (415), size (413),
     JSON syntax (400), shape (422 `invalid_body`); only then the session
@@ -78,12 +78,22 @@ info:
     | WebSocket message from a client, bytes | `--max-ws-message-bytes` | `TELAR_MAX_WS_MESSAGE_BYTES` | 65 536 |
     | idle timeout, s | `--idle-timeout` | `TELAR_IDLE_TIMEOUT` | 600 |
     | extra origins for the stream | `--allow-origin` | `TELAR_ALLOW_ORIGINS` | none |
+    | studies running at once | `--max-studies-running` | `TELAR_MAX_STUDIES_RUNNING` | 1 |
+    | studies kept (running, or ended and not deleted; past it the oldest ended one is dropped, its folder removed) | `--max-studies-kept` | `TELAR_MAX_STUDIES_KEPT` | 32 |
+    | runs in one study | `--max-study-runs` | `TELAR_MAX_STUDY_RUNS` | 2000 |
+    | worker threads of each study (0: all cores) | `--study-threads` | `TELAR_STUDY_THREADS` | 0 |
 
     The realtime `speed` is at most 100.
 
     **Idle sessions.** A session with no WebSocket client and no request
     about it (any route with its `{id}`) for the idle timeout is stopped
     and removed; later requests for it answer 404.
+
+    **Studies.** `POST /api/v1/studies` starts one of the report's
+    built-in studies, or a sweep from a study spec, as `telar study` does:
+    many batch runs on a thread pool of their own, reduced to CSV series,
+    SVG and PNG plots, `report.md` and `summary.json` under
+    `DATA_DIR/studies/{id}/`, downloadable once the study is `done`.
   license:
     name: MIT OR Apache-2.0
     identifier: MIT OR Apache-2.0
@@ -110,6 +120,8 @@ tags:
     description: The latest frame, and the files of a recorded session.
   - name: stream
     description: The WebSocket stream of a session; protocol in `api/stream.md`.
+  - name: studies
+    description: Start, watch, cancel and delete studies (sweeps of many batch runs), and download their files.
 
 paths:
   /:
@@ -211,6 +223,7 @@ paths:
         |---|---|---|
         | `telar_sessions{status}` | gauge | sessions by status (`running`, `paused`, `finished`, `diverged`, `stopped`) |
         | `telar_steps_per_second{session}` | gauge | steps per second of each session, over the last second or so |
+        | `telar_studies{status}` | gauge | studies by status (`running`, `done`, `failed`, `cancelled`) |
         | `telar_frames_sent_total` | counter | frames sent to WebSocket clients (as a binary frame, an `observables` message, or both) |
         | `telar_frames_dropped_total` | counter | frames that clients skipped because they were slower than their session |
         | `telar_websocket_clients` | gauge | WebSocket clients connected now |
@@ -932,8 +945,281 @@ paths:
                   code: limit_reached
                   message: session s1 already has 16 clients, the limit
 
+  /api/v1/studies:
+    get:
+      tags: [studies]
+      operationId: listStudies
+      summary: List studies
+      description: |
+        Every study the server keeps, oldest first: running ones, and ended
+        ones (`done`, `failed`, `cancelled`) that have not been deleted or
+        dropped to make room (`--max-studies-kept`).
+      responses:
+        '200':
+          description: The studies.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StudyList'
+        4XX:
+          description: |
+            This route has no client error of its own; like every route, a
+            client error would use the Error shape.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_found, message: no such route }
+    post:
+      tags: [studies]
+      operationId: createStudy
+      summary: Start a study
+      description: |
+        Starts one of the built-in studies by name, or a sweep from a
+        [study spec](#/components/schemas/StudySpec) (the document
+        `telar study FILE` reads). Everything is checked before it starts:
+        the body's shape, the built-in's name, every point of the sweep as a
+        cloth spec, and the server's limits. The study then runs on a thread
+        of its own (with `--study-threads` workers, one run each), writing
+        `DATA_DIR/studies/{id}/`; poll `GET /api/v1/studies/{id}` for its
+        progress and, once it is `done`, its findings and files.
+
+        Refused with 422 `invalid_body` for a body of the wrong shape
+        (neither or both of `builtin` and `spec`, an unknown field, a wrong
+        type: `field` gives the path, e.g. `spec.repetitions`), 422
+        `invalid_value` for an unknown built-in (`field` `builtin`), `quick`
+        with a spec (`field` `quick`), more runs than `--max-study-runs`
+        (`field` `spec.repetitions`, or `builtin`) or a cloth over
+        `--max-particles` (`field` `spec.base.grid` or `spec.vary`), 422
+        `invalid_spec` for a study that breaks a rule (every problem in the
+        message, the first one's path, prefixed `spec.`, in `field`), 429
+        `limit_reached` while `--max-studies-running` studies run (or when
+        `--max-studies-kept` are kept and none has ended), and 503
+        `shutting_down` once the server has begun to shut down.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CreateStudyRequest'
+            examples:
+              builtin:
+                summary: A built-in study, shortened
+                value: { builtin: forces-over-time, quick: true }
+              spec:
+                summary: A sweep of the spring constant, three repetitions each
+                value:
+                  spec:
+                    version: 1
+                    name: stiffness-sweep
+                    title: Mean separation against K
+                    base:
+                      version: 1
+                      grid: { nx: 10, ny: 10, spacing: 0.1, orientation: horizontal }
+                      springs: { topology: 8, stiffness: 1000 }
+                      damping: 1.0
+                      pins: { preset: top_corners }
+                      integrator: { method: beeman, dt: 1.0e-4 }
+                      run: { duration: 2.0, record_interval: 0.01 }
+                    vary:
+                      - { parameter: springs.stiffness, symbol: K, unit: N/m, values: [1000, 3000, 10000] }
+                    repetitions: 3
+                    jitter: 1.0e-4
+                    series: [kinetic, mean_separation]
+                    seed: 7
+      responses:
+        '201':
+          description: The study was checked and is running.
+          headers:
+            Location:
+              description: The study's path, `/api/v1/studies/{id}`.
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StudyView'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          description: |
+            The body has the wrong shape (`invalid_body`), a value is out of
+            range or over a limit (`invalid_value`), or the study breaks a
+            rule (`invalid_spec`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                unknown_builtin:
+                  summary: No such built-in study
+                  value:
+                    error:
+                      code: invalid_value
+                      message: 'builtin: no built-in study "nope"; one of separation-vs-k, damping-vs-kinetic-energy, forces-over-time, rest-time-vs-support'
+                      field: builtin
+                invalid_spec:
+                  summary: A study that breaks a rule
+                  value:
+                    error:
+                      code: invalid_spec
+                      message: 'spec.repetitions: must be between 1 and 10000, got 0'
+                      field: spec.repetitions
+                too_many_runs:
+                  summary: More runs than the server allows
+                  value:
+                    error:
+                      code: invalid_value
+                      message: "spec.repetitions: 10 points x 500 repetitions = 5000 runs, more than this server's limit of 2000 runs per study (--max-study-runs)"
+                      field: spec.repetitions
+        '429':
+          description: As many studies as the server runs at once are running.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: limit_reached
+                  message: 1 studies are running, this server's limit (--max-studies-running); wait for one to end or delete it
+        '503':
+          description: The server is shutting down and takes no new studies.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: shutting_down, message: the server is shutting down }
+
+  /api/v1/studies/{id}:
+    parameters:
+      - $ref: '#/components/parameters/StudyId'
+    get:
+      tags: [studies]
+      operationId: getStudy
+      summary: Show a study
+      description: Its status and progress; once `done`, its findings and files; once `failed`, why.
+      responses:
+        '200':
+          description: The study.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StudyView'
+        '404':
+          $ref: '#/components/responses/NoStudy'
+    delete:
+      tags: [studies]
+      operationId: deleteStudy
+      summary: Cancel or delete a study
+      description: |
+        A `running` study is cancelled: runs in progress stop, the rest are
+        skipped, nothing is written, and the study stays listed as
+        `cancelled` (the answer waits up to 10 s for its workers to stop).
+        An ended study (`done`, `failed` or `cancelled`) is removed from the
+        list and its folder `DATA_DIR/studies/{id}/` is removed from disk.
+        The answer is the study's view as of the deletion.
+      responses:
+        '200':
+          description: The study was cancelled, or removed.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StudyView'
+        '404':
+          $ref: '#/components/responses/NoStudy'
+
+  /api/v1/studies/{id}/files/{name}:
+    parameters:
+      - $ref: '#/components/parameters/StudyId'
+      - $ref: '#/components/parameters/StudyFileName'
+    get:
+      tags: [studies]
+      operationId: getStudyFile
+      summary: Download a file of a done study
+      description: |
+        One of the files listed in the study's `files`, sent whole with
+        `Content-Disposition: attachment; filename="{id}-{name}"` and a
+        type by extension: `.csv` `text/csv`, `.svg` `image/svg+xml`,
+        `.png` `image/png`, `.md` `text/markdown`, `.json`
+        `application/json`. Any name the study did not list is 404 (names,
+        never paths).
+      responses:
+        '200':
+          description: The file.
+          headers:
+            Content-Disposition:
+              description: '`attachment; filename="{id}-{name}"`, for example `attachment; filename="st1-report.md"`.'
+              schema:
+                type: string
+          content:
+            text/csv:
+              schema:
+                type: string
+            image/svg+xml:
+              schema:
+                type: string
+            image/png:
+              schema:
+                type: string
+                contentEncoding: binary
+            text/markdown:
+              schema:
+                type: string
+            application/json:
+              schema:
+                type: object
+                additionalProperties: true
+        '404':
+          description: No such study; a name the study did not list; a study that ended `failed` or `cancelled` (no files).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                name:
+                  summary: Not one of the study's files
+                  value:
+                    error:
+                      code: not_found
+                      message: study st1 has no file "../secret"
+                      field: name
+                no_study:
+                  summary: No such study
+                  value:
+                    error: { code: not_found, message: no study st9, field: id }
+        '409':
+          description: The study is still running; its files are written when it is done.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_ready, message: study st1 is still running; its files are written when it is done }
+
 components:
   parameters:
+    StudyId:
+      name: id
+      in: path
+      required: true
+      description: The study's id, as `POST /api/v1/studies` gave it (`st` and a number).
+      schema:
+        type: string
+      example: st1
+    StudyFileName:
+      name: name
+      in: path
+      required: true
+      description: One of the names in the study's `files`.
+      schema:
+        type: string
+      example: report.md
     SessionId:
       name: id
       in: path
@@ -973,6 +1259,14 @@ components:
       example: series.csv
 
   responses:
+    NoStudy:
+      description: No such study (never started, deleted, or dropped to make room).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: not_found, message: no study st9, field: id }
     Acked:
       description: The operation took effect before step `step`.
       content:
@@ -1847,3 +2141,233 @@ components:
           allOf:
             - $ref: '#/components/schemas/Vec3'
           description: Fluid velocity now, m/s (moves with the gusts).
+
+    CreateStudyRequest:
+      type: object
+      description: 'The body of `POST /api/v1/studies`: exactly one of `builtin` and `spec`.'
+      additionalProperties: false
+      properties:
+        builtin:
+          type: string
+          description: One of the built-in studies (the report's four).
+          enum: [separation-vs-k, damping-vs-kinetic-energy, forces-over-time, rest-time-vs-support]
+        quick:
+          type: boolean
+          description: With `builtin` only, the shortened version (dt = 1e-4 s, fewer and shorter runs).
+          default: false
+        spec:
+          $ref: '#/components/schemas/StudySpec'
+      oneOf:
+        - required: [builtin]
+        - required: [spec]
+
+    StudySpec:
+      type: object
+      description: |
+        A sweep: a base cloth, the parameters to vary (their cartesian
+        product), how many repetitions per point and how they differ, and
+        what to record. The document `telar study FILE` reads.
+      required: [version, name, base]
+      additionalProperties: false
+      properties:
+        version:
+          type: integer
+          const: 1
+        name:
+          type: string
+          description: Short name (1 to 64 letters, digits, `-` or `_`).
+          pattern: '^[A-Za-z0-9_-]{1,64}$'
+        title:
+          type: string
+          description: One line on what the study asks.
+          default: ''
+        base:
+          $ref: '#/components/schemas/ClothSpec'
+        vary:
+          type: array
+          description: Parameters to vary; empty for one point.
+          items:
+            $ref: '#/components/schemas/StudyVary'
+          default: []
+        repetitions:
+          type: integer
+          description: Runs per point, each with its own seed (1 to 10 000 runs in all, and at most `--max-study-runs` over REST).
+          minimum: 1
+          default: 1
+        jitter:
+          type: number
+          description: Amplitude of a uniform random offset of every free particle's initial position, m (at most a quarter of `grid.spacing`).
+          minimum: 0
+          default: 0
+        random_pins:
+          description: Pin a random choice of particles on one edge instead of `base.pins`, drawn per repetition.
+          type: object
+          additionalProperties: false
+          properties:
+            edge:
+              type: string
+              enum: [top, left]
+              default: top
+            count:
+              type: integer
+              minimum: 1
+              default: 1
+        series:
+          type: array
+          description: Observables recorded as series over time (names of the `series.csv` columns of a run).
+          items:
+            type: string
+          default: [kinetic, elastic, gravitational, mean_separation]
+        seed:
+          type: integer
+          description: Seed of the study; runs derive theirs from it.
+          minimum: 0
+          default: 0
+
+    StudyVary:
+      type: object
+      description: One swept parameter; give `values` or `range`.
+      required: [parameter]
+      additionalProperties: false
+      properties:
+        parameter:
+          type: string
+          description: Dotted path into the cloth spec (`springs.stiffness`, `damping`, `integrator.dt`, `grid.nx`) or `random_pins.count`.
+          example: springs.stiffness
+        symbol:
+          type: string
+          description: Short symbol for legends and column names (default the path).
+        unit:
+          type: string
+          description: Unit for legends.
+        values:
+          type: array
+          items:
+            type: [number, string]
+        range:
+          type: object
+          required: [from, to, count]
+          additionalProperties: false
+          properties:
+            from:
+              type: number
+            to:
+              type: number
+            count:
+              type: integer
+              minimum: 1
+              maximum: 1000
+            log:
+              type: boolean
+              default: false
+            integer:
+              type: boolean
+              default: false
+
+    StudyStatus:
+      type: string
+      description: '`running`, then `done` (files written), `failed` (see `error`) or `cancelled` (by `DELETE` or shutdown; nothing written).'
+      enum: [running, done, failed, cancelled]
+
+    Finding:
+      type: object
+      description: One of the report's claims, what this study measured, and the verdict.
+      required: [claim, measured, holds]
+      properties:
+        claim:
+          type: string
+        measured:
+          type: string
+          description: What was measured, with numbers (Markdown).
+        holds:
+          type: boolean
+
+    StudyView:
+      type: object
+      description: A study as the API shows it.
+      required: [id, name, title, status, progress, created, threads]
+      properties:
+        id:
+          type: string
+          example: st1
+        name:
+          type: string
+          description: The study's name (its spec's `name`).
+          example: forces-over-time
+        title:
+          type: string
+        status:
+          $ref: '#/components/schemas/StudyStatus'
+        progress:
+          type: object
+          required: [fraction, runs_done, runs_total]
+          properties:
+            fraction:
+              type: number
+              description: Steps done over all steps, 0 to 1.
+              minimum: 0
+              maximum: 1
+            runs_done:
+              type: integer
+            runs_total:
+              type: integer
+        created:
+          type: string
+          format: date-time
+          description: When it started, UTC.
+        threads:
+          type: integer
+          description: Worker threads it runs on.
+        runs:
+          type: integer
+          description: Once done, runs completed.
+        diverged:
+          type: integer
+          description: Once done, runs that diverged.
+        wall_time:
+          type: number
+          description: Once done, wall time of the study, s.
+        findings:
+          type: array
+          description: Once done, the built-in's checked findings (empty for a spec's sweep).
+          items:
+            $ref: '#/components/schemas/Finding'
+        files:
+          type: object
+          description: Once done, each file's name and its download path.
+          additionalProperties:
+            type: string
+          example:
+            report.md: /api/v1/studies/st1/files/report.md
+            runs.csv: /api/v1/studies/st1/files/runs.csv
+        error:
+          type: string
+          description: Once failed, why.
+      example:
+        id: st1
+        name: forces-over-time
+        title: Total force on the cloth per axis while it falls and swings
+        status: done
+        progress: { fraction: 1.0, runs_done: 1, runs_total: 1 }
+        created: '2025-01-31T12:00:00Z'
+        threads: 16
+        runs: 1
+        diverged: 0
+        wall_time: 0.9
+        findings:
+          - claim: The net force oscillates and dies out as the cloth comes to rest.
+            measured: ...
+            holds: true
+        files:
+          report.md: /api/v1/studies/st1/files/report.md
+          series_force_net_y.csv: /api/v1/studies/st1/files/series_force_net_y.csv
+
+    StudyList:
+      type: object
+      description: The answer of `GET /api/v1/studies`.
+      required: [studies]
+      properties:
+        studies:
+          type: array
+          items:
+            $ref: '#/components/schemas/StudyView'

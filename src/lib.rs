@@ -22,3 +22,4 @@ pub mod io;
 pub mod run;
 pub mod server;
 pub mod session;
+pub mod study;

@@ -1,10 +1,11 @@
-//! The `telar` command line: `serve`, `run`, `validate`, `bench`.
+//! The `telar` command line: `serve`, `run`, `validate`, `study`, `bench`.
 
 mod bench;
 mod healthcheck;
 mod load;
 mod run;
 mod serve;
+mod study;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -76,6 +77,9 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run one of the report's studies, or a sweep from a study spec: a
+    /// folder of CSV series, summaries, SVG/PNG plots and report.md.
+    Study(study::StudyArgs),
     /// Check a spec and print what it describes, or what is wrong with it.
     Validate {
         /// The cloth spec (JSON).
@@ -125,6 +129,7 @@ pub fn main(cli: Cli) -> ExitCode {
             quiet,
         } => run::run(&spec, out, threads, quiet),
         Command::Validate { spec } => run::validate(&spec),
+        Command::Study(args) => study::study(args),
         Command::Bench {
             sizes,
             threads,

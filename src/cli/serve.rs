@@ -40,6 +40,19 @@ pub struct ServeArgs {
     /// Seconds a session without clients or requests lives on.
     #[arg(long, env = "TELAR_IDLE_TIMEOUT", default_value_t = Limits::default().idle_timeout.as_secs())]
     pub idle_timeout: u64,
+    /// Studies running at once (POST /api/v1/studies beyond it: 429).
+    #[arg(long, env = "TELAR_MAX_STUDIES_RUNNING", default_value_t = Limits::default().max_studies_running)]
+    pub max_studies_running: usize,
+    /// Studies kept (running, or ended and not deleted); the oldest ended
+    /// one and its folder go first.
+    #[arg(long, env = "TELAR_MAX_STUDIES_KEPT", default_value_t = Limits::default().max_studies_kept)]
+    pub max_studies_kept: usize,
+    /// Runs in one study started over REST.
+    #[arg(long, env = "TELAR_MAX_STUDY_RUNS", default_value_t = Limits::default().max_study_runs)]
+    pub max_study_runs: usize,
+    /// Worker threads of each study (0: all cores).
+    #[arg(long, env = "TELAR_STUDY_THREADS", default_value_t = Limits::default().study_threads)]
+    pub study_threads: usize,
     /// Extra origins allowed to open WebSocket streams (comma-separated
     /// `scheme://host[:port]`, or `*`); the server's own origin and clients
     /// without an Origin header are always allowed.
@@ -59,6 +72,10 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             max_body_bytes: a.max_body_bytes,
             max_ws_message_bytes: a.max_ws_message_bytes,
             idle_timeout: Duration::from_secs(a.idle_timeout),
+            max_studies_running: a.max_studies_running,
+            max_studies_kept: a.max_studies_kept,
+            max_study_runs: a.max_study_runs,
+            study_threads: a.study_threads,
             ..Limits::default()
         },
         allowed_origins: a.allow_origin,

@@ -400,6 +400,16 @@ pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
 /// words. The document must be an object, and no array may hold an object
 /// (serde would otherwise read a struct from an array, field by field).
 pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, root: &str) -> Result<T, SpecError> {
+    parse_json_allowing(text, root, &[])
+}
+
+/// [`parse_json`], except that the arrays at the dotted paths `object_arrays`
+/// (lists of records, such as a study's `vary`) may hold objects.
+pub fn parse_json_allowing<T: serde::de::DeserializeOwned>(
+    text: &str,
+    root: &str,
+    object_arrays: &[&str],
+) -> Result<T, SpecError> {
     if text.trim().is_empty() {
         return Err(SpecError::one(root, "is empty: expected a JSON object").syntax());
     }
@@ -407,7 +417,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, root: &str) -> Res
         if !value.is_object() {
             return Err(SpecError::one(root, "must be a JSON object"));
         }
-        if let Some((path, n)) = object_in_array(&value, String::new()) {
+        if let Some((path, n)) = object_in_array(&value, String::new(), object_arrays) {
             return Err(SpecError::one(
                 if path.is_empty() {
                     root.to_string()
@@ -497,7 +507,11 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, root: &str) -> Res
 }
 
 /// The first array that holds an object: its path and the object's index.
-fn object_in_array(v: &serde_json::Value, path: String) -> Option<(String, usize)> {
+fn object_in_array(
+    v: &serde_json::Value,
+    path: String,
+    allowed: &[&str],
+) -> Option<(String, usize)> {
     match v {
         serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
             let p = if path.is_empty() {
@@ -505,13 +519,13 @@ fn object_in_array(v: &serde_json::Value, path: String) -> Option<(String, usize
             } else {
                 format!("{path}.{k}")
             };
-            object_in_array(x, p)
+            object_in_array(x, p, allowed)
         }),
         serde_json::Value::Array(a) => a.iter().enumerate().find_map(|(n, x)| {
-            if x.is_object() {
+            if x.is_object() && !allowed.contains(&path.as_str()) {
                 Some((path.clone(), n))
             } else {
-                object_in_array(x, format!("{path}[{n}]"))
+                object_in_array(x, format!("{path}[{n}]"), allowed)
             }
         }),
         _ => None,

@@ -6,6 +6,7 @@ mod assets;
 mod error;
 mod json;
 mod routes;
+pub mod studies;
 mod ws;
 
 use std::net::SocketAddr;
@@ -20,6 +21,7 @@ use tokio::sync::watch;
 pub use error::ApiError;
 
 use crate::session::{Limits, Registry};
+use studies::StudyRegistry;
 
 /// How the server runs.
 #[derive(Debug, Clone)]
@@ -36,6 +38,8 @@ pub struct ServerConfig {
 #[derive(Debug, Clone)]
 pub struct AppState {
     pub registry: Arc<Registry>,
+    /// Studies started over REST.
+    pub studies: Arc<StudyRegistry>,
     pub allowed_origins: Arc<Vec<String>>,
     /// Turns true when the server begins to shut down.
     pub shutdown: watch::Receiver<bool>,
@@ -48,6 +52,7 @@ impl AppState {
         let (tx, rx) = watch::channel(false);
         let state = Self {
             registry: Arc::new(Registry::new(config.limits.clone(), &config.data_dir)),
+            studies: Arc::new(StudyRegistry::new(&config.limits, &config.data_dir)),
             allowed_origins: Arc::new(config.allowed_origins.clone()),
             shutdown: rx,
         };
@@ -86,7 +91,7 @@ async fn reap_idle(state: AppState) {
 
 /// Serve until SIGINT or SIGTERM, then shut down in order: stop accepting,
 /// tell WebSocket clients (close 1001), stop the workers (recordings end
-/// whole, marked interrupted), return.
+/// whole, marked interrupted) and cancel running studies, return.
 pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let local = listener.local_addr()?;
@@ -95,16 +100,22 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     eprintln!("telar: listening on http://{local}");
     let reaper = tokio::spawn(reap_idle(state.clone()));
     let registry = Arc::clone(&state.registry);
+    let studies = Arc::clone(&state.studies);
     let router = app(state);
     let signal = async move {
         shutdown_signal().await;
         tracing::info!("shutting down");
         registry.begin_shutdown();
+        studies.begin_shutdown();
         let _ = shutdown_tx.send(true);
         // Let WebSocket tasks send their close frames.
         tokio::time::sleep(Duration::from_millis(100)).await;
         let r = Arc::clone(&registry);
-        let _ = tokio::task::spawn_blocking(move || r.stop_all()).await;
+        let _ = tokio::task::spawn_blocking(move || {
+            studies.cancel_all();
+            r.stop_all();
+        })
+        .await;
     };
     axum::serve(
         listener,

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::json::ApiJson;
-use super::{ApiError, AppState, ws};
+use super::{ApiError, AppState, studies, ws};
 use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
 
 /// Every route: method, path, handler. The router is built from this table.
@@ -50,6 +50,15 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
         ("get", "/api/v1/sessions/{id}/frame", get(frame)),
         ("get", "/api/v1/sessions/{id}/files/{name}", get(file)),
         ("get", "/api/v1/sessions/{id}/stream", get(ws::stream)),
+        ("get", "/api/v1/studies", get(studies::list)),
+        ("post", "/api/v1/studies", post(studies::create)),
+        ("get", "/api/v1/studies/{id}", get(studies::get_one)),
+        ("delete", "/api/v1/studies/{id}", delete(studies::delete)),
+        (
+            "get",
+            "/api/v1/studies/{id}/files/{name}",
+            get(studies::file),
+        ),
     ]
 }
 
@@ -158,6 +167,11 @@ async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
             s.live().steps_per_second
         );
     }
+    let _ = writeln!(out, "# HELP telar_studies Studies by status.");
+    let _ = writeln!(out, "# TYPE telar_studies gauge");
+    for (status, n) in studies::counts(&state) {
+        let _ = writeln!(out, "telar_studies{{status=\"{status}\"}} {n}");
+    }
     let c = &state.registry.counters;
     for (name, help, kind, value) in [
         (
@@ -203,16 +217,22 @@ async fn create_session(
     ApiJson(req): ApiJson<CreateRequest>,
 ) -> Result<(StatusCode, Json<SessionView>), ApiError> {
     let registry = Arc::clone(&state.registry);
-    let s = tokio::task::spawn_blocking(move || registry.create(req))
-        .await
-        .map_err(|e| {
-            ApiError::new(
-                StatusCode::SERVICE_UNAVAILABLE,
-                "unavailable",
-                e.to_string(),
-            )
-        })??;
+    let s = blocking(move || registry.create(req)).await??;
     Ok((StatusCode::CREATED, Json(view(&s))))
+}
+
+/// Run blocking work (spawning threads, creating folders) off the async
+/// runtime; a task that could not finish is a 503.
+pub(super) async fn blocking<T: Send + 'static>(
+    f: impl FnOnce() -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    tokio::task::spawn_blocking(f).await.map_err(|e| {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "unavailable",
+            e.to_string(),
+        )
+    })
 }
 
 async fn get_session(

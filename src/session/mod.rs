@@ -46,6 +46,15 @@ pub struct Limits {
     pub idle_timeout: Duration,
     /// Largest realtime speed factor.
     pub max_speed: f64,
+    /// Studies running at once (`POST /api/v1/studies` past it: 429).
+    pub max_studies_running: usize,
+    /// Studies kept (running or ended and not deleted); past it the oldest
+    /// ended one is dropped, its folder removed.
+    pub max_studies_kept: usize,
+    /// Runs in one study started over REST.
+    pub max_study_runs: usize,
+    /// Worker threads of each study, one run each; 0 means all cores.
+    pub study_threads: usize,
 }
 
 impl Default for Limits {
@@ -59,6 +68,10 @@ impl Default for Limits {
             max_ws_message_bytes: 64 << 10,
             idle_timeout: Duration::from_secs(600),
             max_speed: 100.0,
+            max_studies_running: 1,
+            max_studies_kept: 32,
+            max_study_runs: 2000,
+            study_threads: 0,
         }
     }
 }

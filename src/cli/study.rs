@@ -1,0 +1,161 @@
+//! `telar study`: one of the report's studies by name, or a sweep from a
+//! study spec file.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use super::run::EXIT_BAD_SPEC;
+use crate::study::{self, BUILTINS, Progress, Scale, Source};
+
+/// Arguments of `telar study`.
+#[derive(Debug, clap::Args)]
+pub struct StudyArgs {
+    /// A built-in study (separation-vs-k, damping-vs-kinetic-energy,
+    /// forces-over-time, rest-time-vs-support) or a study spec (JSON file).
+    pub study: String,
+    /// Folder that receives the study's own folder.
+    #[arg(long, default_value = "studies")]
+    pub out: PathBuf,
+    /// Worker threads, one run each (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// A built-in study's shortened version (dt = 1e-4 s, fewer and shorter
+    /// runs).
+    #[arg(long)]
+    pub quick: bool,
+    /// Time step for every run, s, in place of the study's own (the report
+    /// steps at 1e-5 s; Beeman at 1e-4 s reproduces its results here at a
+    /// tenth of the cost: see the README).
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The study named or read from a file.
+pub fn source(name: &str, quick: bool) -> Result<Source, String> {
+    let scale = if quick { Scale::Quick } else { Scale::Full };
+    if let Some(b) = study::builtin(name) {
+        return Ok(Source::Builtin(b, scale));
+    }
+    let path = Path::new(name);
+    if !path.exists() {
+        let names: Vec<&str> = BUILTINS.iter().map(|b| b.name).collect();
+        return Err(format!(
+            "{name} is neither a built-in study ({}) nor a file",
+            names.join(", ")
+        ));
+    }
+    if quick {
+        return Err("--quick applies to built-in studies only".into());
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read study {}: {e}", path.display()))?;
+    study::spec::parse(&text).map(Source::Spec).map_err(|e| {
+        let lines: Vec<String> = e.errors.iter().map(|fe| format!("  {fe}")).collect();
+        format!("invalid study {}:\n{}", path.display(), lines.join("\n"))
+    })
+}
+
+pub fn study(args: StudyArgs) -> ExitCode {
+    let source = match source(&args.study, args.quick) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_SPEC);
+        }
+    };
+    let source = match (source, args.dt) {
+        (s, None) => s,
+        (s, Some(dt)) => {
+            let mut spec = match s {
+                Source::Builtin(b, scale) => (b.spec)(scale),
+                Source::Tuned(_, spec) | Source::Spec(spec) => spec,
+            };
+            spec.base.integrator.dt = dt;
+            match study::builtin(&args.study) {
+                Some(b) => Source::Tuned(b, spec),
+                None => Source::Spec(spec),
+            }
+        }
+    };
+    let plan = match source.plan() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: invalid study {}:", args.study);
+            for fe in &e.errors {
+                eprintln!("  {fe}");
+            }
+            return ExitCode::from(EXIT_BAD_SPEC);
+        }
+    };
+    let threads = args.threads.unwrap_or_else(super::default_threads).max(1);
+    let dir = args.out.join(&plan.spec.name);
+    let command = format!(
+        "telar study {}{}{}",
+        args.study,
+        if args.quick { " --quick" } else { "" },
+        args.dt.map_or(String::new(), |dt| format!(" --dt {dt}"))
+    );
+    let progress = Progress::default();
+    let show = !args.quiet && std::io::stderr().is_terminal();
+    let bar = if show {
+        indicatif::ProgressBar::new(1000)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40}] {percent}% {msg} (eta {eta})",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    let finished = std::sync::atomic::AtomicBool::new(false);
+    let outcome = std::thread::scope(|s| {
+        s.spawn(|| {
+            while !finished.load(Ordering::Relaxed) {
+                bar.set_position((progress.fraction() * 1000.0) as u64);
+                bar.set_message(format!(
+                    "{}/{} runs",
+                    progress.runs_done.load(Ordering::Relaxed),
+                    progress.runs_total.load(Ordering::Relaxed)
+                ));
+                std::thread::sleep(Duration::from_millis(200));
+            }
+            bar.finish_and_clear();
+        });
+        let out = study::execute(&source, &plan, &dir, threads, &progress, &command, &|_| {});
+        finished.store(true, Ordering::Relaxed);
+        out
+    });
+    match outcome {
+        Ok(o) => {
+            println!(
+                "{}: {} runs on {} threads in {:.1} s; wrote {}",
+                o.name,
+                o.runs,
+                o.threads,
+                o.wall_time,
+                dir.display()
+            );
+            for f in &o.findings {
+                println!(
+                    "  [{}] {}",
+                    if f.holds { "holds" } else { "does not hold" },
+                    f.claim
+                );
+            }
+            if o.diverged > 0 {
+                eprintln!("warning: {} runs diverged (see runs.csv)", o.diverged);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,81 @@
+//! Studies: sweeps of many runs, reduced to series, summaries, plots and a
+//! report.
+//!
+//! - [`spec`]: the study document (base cloth, parameters to vary,
+//!   repetitions, jitter, random pins, series) and its expansion into a
+//!   [`Plan`] of checked points.
+//! - [`runner`]: every run of a plan in parallel, one single-threaded
+//!   simulation per run, deterministic per seed.
+//! - [`aggregate`]: mean and spread over repetitions.
+//! - [`builtin`]: the report's four studies with their findings checked.
+//! - [`output`]: CSV, SVG/PNG ([`plot`]), `report.md`, `summary.json`.
+
+pub mod aggregate;
+pub mod builtin;
+pub mod output;
+pub mod plot;
+pub mod runner;
+pub mod spec;
+
+use std::path::Path;
+use std::time::Instant;
+
+pub use aggregate::Aggregate;
+pub use builtin::{Analysis, BUILTINS, Builtin, Finding, Scale, builtin};
+pub use output::Outcome;
+pub use runner::{Progress, RunResult};
+pub use spec::{Plan, StudySpec, plan};
+
+/// What to run: a named built-in, a built-in with its spec changed (a
+/// different time step, say: its findings are still checked), or a user's
+/// sweep.
+#[derive(Debug, Clone)]
+pub enum Source {
+    Builtin(Builtin, Scale),
+    Tuned(Builtin, StudySpec),
+    Spec(StudySpec),
+}
+
+impl Source {
+    /// Check it and expand it into a plan.
+    pub fn plan(&self) -> Result<Plan, crate::cloth::SpecError> {
+        match self {
+            Source::Builtin(b, scale) => plan((b.spec)(*scale)),
+            Source::Tuned(_, s) | Source::Spec(s) => plan(s.clone()),
+        }
+    }
+
+    fn analyse(&self, plan: &Plan, agg: &Aggregate) -> Analysis {
+        match self {
+            Source::Builtin(b, _) | Source::Tuned(b, _) => (b.analyse)(plan, agg),
+            Source::Spec(_) => Analysis::default(),
+        }
+    }
+}
+
+/// Run a planned study on `threads` workers and write its folder `dir`.
+/// `command` is quoted in the report; `on_done` sees each finished run.
+pub fn execute(
+    source: &Source,
+    plan: &Plan,
+    dir: &Path,
+    threads: usize,
+    progress: &Progress,
+    command: &str,
+    on_done: &(dyn Fn(&RunResult) + Sync),
+) -> anyhow::Result<Outcome> {
+    let started = Instant::now();
+    let results = runner::run_all(plan, threads, progress, on_done);
+    if progress.cancel.load(std::sync::atomic::Ordering::Relaxed) {
+        anyhow::bail!("the study was cancelled");
+    }
+    let agg = Aggregate::new(plan, &results);
+    let analysis = source.analyse(plan, &agg);
+    let wall = started.elapsed().as_secs_f64();
+    let info = output::RunInfo {
+        command,
+        threads,
+        wall_time: wall,
+    };
+    output::write_all(dir, plan, &results, &agg, &analysis, &info)
+}
