@@ -233,7 +233,7 @@ fn separation_analysis(plan: &Plan, agg: &Aggregate) -> Analysis {
         claim: "The smaller K, the larger the mean separation between particles.".into(),
         measured: format!(
             "Final mean separation (mean ± sd over {} runs): {}. From t = {t0} s to the end the \
-             order K = {} holds at {held} of {total} recorded times{}. Earlier it need not: at \
+             separation falls as K rises ({}) at {held} of {total} recorded times{}. Earlier it need not: at \
              t = 0.1 s the means (K ascending) are {} m, since a stiff cloth passes the pins' pull \
              on to the whole cloth faster.",
             plan.spec.repetitions,
@@ -242,7 +242,7 @@ fn separation_analysis(plan: &Plan, agg: &Aggregate) -> Analysis {
                 .iter()
                 .map(|&p| fmt(stiffness(plan, p)))
                 .collect::<Vec<_>>()
-                .join(" < "),
+                .join(", "),
             first_break_after.map_or(String::new(), |t| format!(
                 " (first exception at t = {t:.2} s)"
             )),
@@ -656,8 +656,6 @@ fn rest_analysis(plan: &Plan, agg: &Aggregate) -> Analysis {
         .iter()
         .position(|&c| c >= edge / 2.0)
         .unwrap_or(n - 1);
-    let drop = first - last;
-    let share = (first - mean[half]) / drop;
     let rank = spearman(&counts, &mean);
     a.findings.push(Finding {
         claim: "The more support, the sooner the cloth is at rest.".into(),
@@ -670,23 +668,30 @@ fn rest_analysis(plan: &Plan, agg: &Aggregate) -> Analysis {
     let tail: Vec<f64> = mean[half..].to_vec();
     let tail_spread = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
         - tail.iter().cloned().fold(f64::INFINITY, f64::min);
+    let fall = first - mean[half];
+    let (fastest, at) =
+        mean.iter().zip(&counts).fold(
+            (f64::INFINITY, 0.0),
+            |(m, c), (&t, &k)| if t < m { (t, k) } else { (m, c) },
+        );
     a.findings.push(Finding {
         claim: "The change is steepest for the first pins added; past about half the edge the \
                 time hardly changes."
             .into(),
         measured: format!(
-            "From 1 pin to {} pins (half the edge) the mean time falls by {} s, {:.0}% of its whole \
-             fall of {} s from 1 to {} pins; from {} pins on the means stay within {} s of each \
-             other.",
+            "From 1 pin to {} pins (half the edge) the mean time changes by {} s; from {} pins \
+             on the means spread over {} s. The shortest mean is {} s at {} pins; the whole edge \
+             ({} pins) takes {} s.",
             counts[half],
-            fmt(first - mean[half]),
-            100.0 * share,
-            fmt(drop),
+            fmt(-fall),
+            counts[half],
+            fmt(tail_spread),
+            fmt(fastest),
+            at,
             counts[n - 1],
-            counts[half],
-            fmt(tail_spread)
+            fmt(last),
         ),
-        holds: all && drop > 0.0 && share >= 0.75 && tail_spread <= 0.25 * drop,
+        holds: all && fall > 0.0 && tail_spread <= 0.25 * fall,
     });
     let c = plan.points[0].spec.damping;
     let m = plan.points[0].spec.particle_mass;

@@ -16,6 +16,7 @@ use std::ops::Range;
 use std::path::Path;
 use std::sync::OnceLock;
 
+use ab_glyph::FontRef;
 use anyhow::{Context, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
@@ -23,6 +24,8 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::register_font;
+
+use self::canvas::PngCanvas;
 
 /// One plotted quantity: a line (with an optional band lo..hi around it, drawn translucent in the same colour) or markers with error bars.
 #[derive(Debug, Clone)]
@@ -102,9 +105,15 @@ pub fn write_svg(chart: &Chart, path: &Path) -> anyhow::Result<()> {
 /// extension.
 pub fn write_png(chart: &Chart, path: &Path) -> anyhow::Result<()> {
     ensure_font()?;
+    let font = FontRef::try_from_slice(FONT_BYTES)
+        .map_err(|e| anyhow!("the embedded DejaVu Sans font could not be loaded: {e}"))?;
     let mut pixels = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut pixels, (WIDTH, HEIGHT)).into_drawing_area();
+        let canvas = PngCanvas {
+            inner: BitMapBackend::with_buffer(&mut pixels, (WIDTH, HEIGHT)),
+            font,
+        };
+        let root = canvas.into_drawing_area();
         render(&root, chart)
             .and_then(|()| root.present())
             .map_err(|e| {
@@ -180,9 +189,13 @@ fn ensure_font() -> anyhow::Result<()> {
     }
 }
 
-/// Whether an ordinate can be drawn.
+/// Values beyond this magnitude are skipped like non-finite ones: the
+/// span of the axis must stay finite for `plotters` to place ticks.
+const MAX_ABS: f64 = 1e300;
+
+/// Whether a coordinate can be drawn (`log_y` for ordinates on a log axis).
 fn usable(v: f64, log_y: bool) -> bool {
-    v.is_finite() && (!log_y || v > 0.0)
+    v.is_finite() && v.abs() <= MAX_ABS && (!log_y || v > 0.0)
 }
 
 /// The drawable (x, y) points of a curve in runs of consecutive usable
@@ -191,7 +204,7 @@ fn runs(x: &[f64], y: &[f64], log_y: bool) -> Vec<Vec<(f64, f64)>> {
     let mut out = Vec::new();
     let mut run = Vec::new();
     for (&a, &b) in x.iter().zip(y) {
-        if a.is_finite() && usable(b, log_y) {
+        if usable(a, false) && usable(b, log_y) {
             run.push((a, b));
         } else if !run.is_empty() {
             out.push(std::mem::take(&mut run));
@@ -208,7 +221,7 @@ fn band_runs(x: &[f64], lo: &[f64], hi: &[f64], log_y: bool) -> Vec<Vec<(f64, f6
     let mut out = Vec::new();
     let mut run = Vec::new();
     for ((&a, &l), &h) in x.iter().zip(lo).zip(hi) {
-        if a.is_finite() && usable(l, log_y) && usable(h, log_y) {
+        if usable(a, false) && usable(l, log_y) && usable(h, log_y) {
             run.push((a, l, h));
         } else if !run.is_empty() {
             out.push(std::mem::take(&mut run));
@@ -249,7 +262,7 @@ fn prepare(chart: &Chart) -> Prepared {
                             .zip(&s.y)
                             .zip(lo.iter().zip(hi))
                             .filter(|&((&x, &y), (&l, &h))| {
-                                x.is_finite()
+                                usable(x, false)
                                     && usable(y, log_y)
                                     && usable(l, log_y)
                                     && usable(h, log_y)
@@ -283,18 +296,14 @@ impl Extent {
     }
 }
 
-/// Pad `lo..hi` by 5% each side; a degenerate extent gets `±degenerate`
-/// (or ±10% of the value when that is not given and the value is not 0).
+/// Pad `lo..hi` by 5% each side. A degenerate extent (one value, or a
+/// span below 1e-12 of the magnitude, which `plotters` cannot label) gets
+/// `±degenerate`, or ±10% of the value when that is not given and the
+/// value is not 0, or ±1.
 fn pad(lo: f64, hi: f64, degenerate: Option<f64>) -> (f64, f64) {
     let span = hi - lo;
-    if span > 0.0 && span.is_finite() {
-        let (a, b) = (lo - 0.05 * span, hi + 0.05 * span);
-        (
-            if a.is_finite() { a } else { lo },
-            if b.is_finite() { b } else { hi },
-        )
-    } else if span > 0.0 {
-        (lo, hi)
+    if span > 1e-12 * lo.abs().max(hi.abs()) {
+        (lo - 0.05 * span, hi + 0.05 * span)
     } else {
         let d = degenerate.unwrap_or(if lo != 0.0 { 0.1 * lo.abs() } else { 1.0 });
         (lo - d, hi + d)
@@ -370,9 +379,7 @@ fn format_log_tick(v: &f64) -> String {
     }
 }
 
-type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
-
-fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> DrawResult<DB> {
+fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> DrawResult<(), DB> {
     root.fill(&WHITE)?;
     let prepared = prepare(chart);
     let (x, y) = ranges(&prepared, chart.log_y);
@@ -397,7 +404,7 @@ fn draw_chart<DB, Y>(
     x: Range<f64>,
     y: Y,
     y_format: Option<&dyn Fn(&f64) -> String>,
-) -> DrawResult<DB>
+) -> DrawResult<(), DB>
 where
     DB: DrawingBackend,
     Y: AsRangedCoord<Value = f64>,
@@ -440,14 +447,6 @@ where
         }
     }
 
-    for (j, r) in p.references.iter().enumerate() {
-        let (dash, gap) = REFERENCE_DASHES[j % REFERENCE_DASHES.len()];
-        let style = REFERENCE_COLOURS[j % REFERENCE_COLOURS.len()].stroke_width(2);
-        for run in r {
-            ctx.draw_series(DashedLineSeries::new(run.iter().copied(), dash, gap, style))?;
-        }
-    }
-
     for (i, (s, spec)) in p.series.iter().zip(&chart.series).enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
         match spec.style {
@@ -477,6 +476,15 @@ where
                         .map(|&q| Circle::new(q, 3, colour.filled())),
                 )?;
             }
+        }
+    }
+
+    // References on top: a theory curve stays visible where data follow it.
+    for (j, r) in p.references.iter().enumerate() {
+        let (dash, gap) = REFERENCE_DASHES[j % REFERENCE_DASHES.len()];
+        let style = REFERENCE_COLOURS[j % REFERENCE_COLOURS.len()].stroke_width(2);
+        for run in r {
+            ctx.draw_series(DashedLineSeries::new(run.iter().copied(), dash, gap, style))?;
         }
     }
 
@@ -612,6 +620,170 @@ where
     candidates[best].0.clone()
 }
 
+/// A bitmap backend with its own text setting.
+mod canvas {
+    use ab_glyph::{Font, FontRef, ScaleFont, point};
+    use plotters::prelude::{BitMapBackend, DrawingBackend};
+    use plotters_backend::text_anchor::{HPos, VPos};
+    use plotters_backend::{
+        BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingErrorKind,
+    };
+
+    /// The bitmap backend with text set here: the `plotters` ab_glyph renderer
+    /// drops each glyph's left side bearing, which spaces letters unevenly.
+    /// Layout (sizes, anchors, rotation) is unchanged, so PNG and SVG agree.
+    pub(super) struct PngCanvas<'a> {
+        pub(super) inner: BitMapBackend<'a>,
+        pub(super) font: FontRef<'static>,
+    }
+
+    type CanvasResult<'a> =
+        Result<(), DrawingErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
+
+    impl<'a> DrawingBackend for PngCanvas<'a> {
+        type ErrorType = <BitMapBackend<'a> as DrawingBackend>::ErrorType;
+
+        fn get_size(&self) -> (u32, u32) {
+            self.inner.get_size()
+        }
+
+        fn ensure_prepared(&mut self) -> CanvasResult<'a> {
+            self.inner.ensure_prepared()
+        }
+
+        fn present(&mut self) -> CanvasResult<'a> {
+            self.inner.present()
+        }
+
+        fn draw_pixel(&mut self, at: BackendCoord, color: BackendColor) -> CanvasResult<'a> {
+            self.inner.draw_pixel(at, color)
+        }
+
+        fn draw_line<S: BackendStyle>(
+            &mut self,
+            from: BackendCoord,
+            to: BackendCoord,
+            style: &S,
+        ) -> CanvasResult<'a> {
+            self.inner.draw_line(from, to, style)
+        }
+
+        fn draw_rect<S: BackendStyle>(
+            &mut self,
+            upper_left: BackendCoord,
+            bottom_right: BackendCoord,
+            style: &S,
+            fill: bool,
+        ) -> CanvasResult<'a> {
+            self.inner.draw_rect(upper_left, bottom_right, style, fill)
+        }
+
+        fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+            &mut self,
+            path: I,
+            style: &S,
+        ) -> CanvasResult<'a> {
+            self.inner.draw_path(path, style)
+        }
+
+        fn draw_circle<S: BackendStyle>(
+            &mut self,
+            center: BackendCoord,
+            radius: u32,
+            style: &S,
+            fill: bool,
+        ) -> CanvasResult<'a> {
+            self.inner.draw_circle(center, radius, style, fill)
+        }
+
+        fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+            &mut self,
+            vert: I,
+            style: &S,
+        ) -> CanvasResult<'a> {
+            self.inner.fill_polygon(vert, style)
+        }
+
+        fn blit_bitmap(
+            &mut self,
+            pos: BackendCoord,
+            size: (u32, u32),
+            src: &[u8],
+        ) -> CanvasResult<'a> {
+            self.inner.blit_bitmap(pos, size, src)
+        }
+
+        /// As the default `draw_text`, with glyphs placed at their pixel bounds.
+        fn draw_text<TStyle: BackendTextStyle>(
+            &mut self,
+            text: &str,
+            style: &TStyle,
+            pos: BackendCoord,
+        ) -> CanvasResult<'a> {
+            let color = style.color();
+            if color.alpha == 0.0 {
+                return Ok(());
+            }
+            let ((min_x, min_y), (max_x, max_y)) = style
+                .layout_box(text)
+                .map_err(|e| DrawingErrorKind::FontError(Box::new(e)))?;
+            let (width, height) = (max_x - min_x, max_y - min_y);
+            let dx = match style.anchor().h_pos {
+                HPos::Left => 0,
+                HPos::Right => -width,
+                HPos::Center => -width / 2,
+            };
+            let dy = match style.anchor().v_pos {
+                VPos::Top => 0,
+                VPos::Center => -height / 2,
+                VPos::Bottom => -height,
+            };
+            let transform = style.transform();
+            let (w, h) = self.inner.get_size();
+            let size = style.size() as f32;
+            let font = self.font.as_scaled(size);
+            let inner = &mut self.inner;
+            let mut result = Ok(());
+            let mut pen = 0f32;
+            let mut prev = None;
+            for c in text.chars() {
+                let id = font.glyph_id(c);
+                if let Some(p) = prev {
+                    pen += font.kern(p, id);
+                }
+                prev = Some(id);
+                if let Some(outline) =
+                    font.outline_glyph(id.with_scale_and_position(size, point(pen, 0.0)))
+                {
+                    let bounds = outline.px_bounds();
+                    // Same baseline as plotters: half the size below the top.
+                    let (gx, gy) = (bounds.min.x as i32, (size / 2.0 + bounds.min.y) as i32);
+                    outline.draw(|x, y, coverage| {
+                        if result.is_err() || coverage <= 0.0 {
+                            return;
+                        }
+                        let (x, y) = transform
+                            .transform(gx + x as i32 + dx - min_x, gy + y as i32 + dy - min_y);
+                        let (x, y) = (pos.0 + x, pos.1 + y);
+                        if x >= 0 && y >= 0 && (x as u32) < w && (y as u32) < h {
+                            let alpha = color.alpha * f64::from(coverage.min(1.0));
+                            result = inner.draw_pixel(
+                                (x, y),
+                                BackendColor {
+                                    alpha,
+                                    rgb: color.rgb,
+                                },
+                            );
+                        }
+                    });
+                }
+                pen += font.h_advance(id);
+            }
+            result
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -729,7 +901,14 @@ mod tests {
         let texts: Vec<String> = doc
             .descendants()
             .filter(|n| n.has_tag_name("text"))
-            .map(|n| n.descendants().filter_map(|d| d.text()).collect::<String>())
+            .map(|n| {
+                let t: String = n
+                    .descendants()
+                    .filter(|d| d.is_text())
+                    .filter_map(|d| d.text())
+                    .collect();
+                t.trim().to_string()
+            })
             .collect();
         for e in expected {
             assert!(
@@ -891,8 +1070,8 @@ mod tests {
                 y_label: "y".into(),
                 series: vec![Series {
                     label: "h".into(),
-                    x: vec![-f64::MAX, f64::MAX],
-                    y: vec![f64::MAX, -f64::MAX],
+                    x: vec![-1e300, 1e300, f64::MAX, 1.0],
+                    y: vec![1e300, -1e300, 1.0, f64::MIN],
                     band: None,
                     style: Style::Line,
                 }],
@@ -981,10 +1160,30 @@ mod tests {
     fn demo() {
         let dir = Path::new("/tmp/plot-demo");
         fs::create_dir_all(dir).expect("demo dir");
+        let x = linspace(0.0, 10.0, 100);
+        let palette = Chart {
+            title: "Ten rising series".into(),
+            x_label: "load (N)".into(),
+            y_label: "stretch (mm)".into(),
+            series: (0..10)
+                .map(|k| Series {
+                    label: format!("series {k}"),
+                    x: x.clone(),
+                    y: x.iter()
+                        .map(|t| t * t * (1.0 + 0.1 * f64::from(k)))
+                        .collect(),
+                    band: None,
+                    style: Style::Line,
+                })
+                .collect(),
+            references: vec![],
+            log_y: false,
+        };
         for (name, chart) in [
             ("bands", band_chart()),
             ("markers", markers_chart()),
             ("log", log_chart()),
+            ("palette", palette),
         ] {
             write_svg(&chart, &dir.join(format!("{name}.svg"))).expect("svg written");
             write_png(&chart, &dir.join(format!("{name}.png"))).expect("png written");
