@@ -175,7 +175,6 @@ function join(id) {
   telar.status = null;
   telar.reason = null;
   telar.lastStep = -1;
-  arrived = [];
   const url = new URL(location.href);
   url.searchParams.set("session", id);
   history.replaceState(null, "", url);
@@ -249,7 +248,6 @@ function onText(m) {
       telar.pinned = m.pinned;
       const g = m.spec.grid;
       view.setup(m.grid.nx, m.grid.ny, m.triangles, m.pinned, g.orientation, g.spacing);
-      arrived = [];
       const gusts = !!(m.spec.wind && m.spec.wind.gusts);
       $("gusts").disabled = !gusts;
       $("gusts").checked = gusts;
@@ -307,8 +305,8 @@ function onFrame(buf) {
     off += 12 * n;
   }
   if (fields & 2) strain = new Float32Array(buf, off, n);
-  // Drawn on the next animation frame, in order (see `loop`).
-  arrived.push([pos, strain]);
+  // Queued and drawn on a later display frame, in order (frames.js).
+  view.update(pos, strain);
   telar.framesReceived++;
   telar.lastStep = step;
   telar.lastTime = time;
@@ -562,24 +560,8 @@ const CHART_HZ = 10;
 let lastCharts = -Infinity;
 let cbText = "";
 
-// Frames received and not yet drawn. The server's clock and the display's
-// both tick at about 60 Hz but not in step: frames arrive with jitter, two
-// in one display interval and none in the next. Drawing only the newest at
-// each animation frame would skip one of the two and redraw nothing in the
-// gap; instead each animation frame takes the oldest waiting frame, so
-// every frame is shown. More than MAX_WAITING waiting (the page cannot keep
-// up) and the oldest are dropped, which bounds the added latency.
-const MAX_WAITING = 2;
-let arrived = [];
-
 function loop(now) {
-  if (arrived.length > MAX_WAITING) arrived = arrived.slice(-MAX_WAITING);
-  if (arrived.length) view.update(...arrived.shift());
-  if (view.dirty) {
-    view.draw();
-    telar.framesDrawn++;
-    drawTimes.push(now);
-  }
+  view.tick();
   while (drawTimes.length && drawTimes[0] < now - 1000) drawTimes.shift();
   telar.fps = drawTimes.length;
   if (now - lastCharts >= 1000 / CHART_HZ - 1) {
@@ -612,6 +594,10 @@ function main() {
     return;
   }
   telar.view = view;
+  view.onDrawn = () => {
+    telar.framesDrawn++;
+    drawTimes.push(performance.now());
+  };
   telar.screenOf = (k) => {
     const p = view.project(k);
     if (!p) return null;

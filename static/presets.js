@@ -1,7 +1,8 @@
 // Presets of the start form: the report's set-ups (examples/*.json), a flag
 // in gusty wind, three fabrics and a large cloth for measuring the viewer.
 //
-// Every preset runs in realtime at speed 1, so its time step is large
+// Every preset runs in realtime at speed 1 (the large one needs a release
+// build of the server to keep up), so its time step is large
 // (1e-3 s or 5e-4 s, where the report's own runs use 1e-5 s). Beeman, the
 // default integrator, is stable for dt < sqrt(3) / omega_max with
 // omega_max = sqrt(2 k_max / m), k_max the sum of the spring stiffnesses at
@@ -107,18 +108,24 @@ export const PRESETS = [
   { id: "cotton", label: "Cotton (32 x 32)", spec: fabric(3.75e-4, 60, 12, 5e-4, 5e-4) },
   { id: "denim", label: "Denim (32 x 32)", spec: fabric(1e-3, 200, 12, 1e-3, 1e-3) },
   {
-    // The viewer's load test: 4096 particles, 60 frames a second. The
-    // report's stiffness at dt = 2e-3 s: omega_max dt = 400 * 2e-3 = 0.8,
-    // well inside Beeman's sqrt(3); 500 steps a second keep the server's
-    // share of a small machine low while the page is measured.
+    // The viewer's load test: 4096 particles, 60 frames a second. A sheet
+    // 3.15 m square (spacing 0.05 m) of 10 g particles (4 kg/m^2, a heavy
+    // canvas) hung along its top edge. The top row carries the 63 rows
+    // below it: strain = 63 m g / (k L0) = 8 % at k = 1500 N/m.
+    // k_max = 8 k = 12000 N/m, omega_max = sqrt(2 k_max / m) = 1549 rad/s,
+    // so dt < sqrt(3) / omega_max = 1.1e-3 s; dt = 1e-3 s. Drag only
+    // (c = 2e-3 kg/s, c / m = 0.2 /s): spring dampers and wind depend on
+    // velocity, which doubles the cost of a Beeman step, and the server's
+    // share of a small machine should stay low while the page is measured.
     id: "large",
-    label: "Large sheet (64 x 64)",
+    label: "Large sheet (64 x 64, top edge)",
     spec: base({
-      integrator: { method: "beeman", dt: 2e-3 },
-      grid: { nx: 64, ny: 64, spacing: 0.03, orientation: "vertical" },
-      springs: { topology: 8, stiffness: 10000, damper: 0 },
-      damping: 0.99,
-      pins: { preset: "top_corners" },
+      integrator: { method: "beeman", dt: 1e-3 },
+      grid: { nx: 64, ny: 64, spacing: 0.05, orientation: "vertical" },
+      particle_mass: 0.01,
+      springs: { topology: 8, stiffness: 1500, damper: 0 },
+      damping: 2e-3,
+      pins: { preset: "top_edge" },
     }),
   },
 ];

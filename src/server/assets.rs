@@ -36,6 +36,16 @@ const FILES: &[(&str, &str, &[u8])] = &[
         include_bytes!("../../static/canvas.js"),
     ),
     (
+        "gl.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/gl.js"),
+    ),
+    (
+        "frames.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/frames.js"),
+    ),
+    (
         "charts.js",
         "text/javascript; charset=utf-8",
         include_bytes!("../../static/charts.js"),
@@ -69,4 +79,28 @@ pub async fn index() -> Response {
 /// `GET /static/{name}`: one of the viewer's files.
 pub async fn file(Path(name): Path<String>) -> Response {
     serve(&name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FILES;
+
+    /// Every file in `static/` is embedded, so a new module cannot be
+    /// forgotten in [`FILES`] (the page would fail to load it).
+    #[test]
+    fn every_static_file_is_served() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/static");
+        let mut missing = Vec::new();
+        for entry in std::fs::read_dir(dir).expect("static/") {
+            let name = entry
+                .expect("entry")
+                .file_name()
+                .into_string()
+                .expect("utf-8 name");
+            if !FILES.iter().any(|(n, _, _)| *n == name) {
+                missing.push(name);
+            }
+        }
+        assert!(missing.is_empty(), "static files not in FILES: {missing:?}");
+    }
 }

@@ -8,13 +8,10 @@
 
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
-import { spawn } from "node:child_process";
-import { mkdtempSync, mkdirSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
+import { mkdirSync } from "node:fs";
 import { join, resolve, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
-import net from "node:net";
-import { chromium } from "playwright-core";
+import { startServer, launchChromium, pixelStats } from "./harness.mjs";
 
 const here = dirname(fileURLToPath(import.meta.url));
 const root = resolve(here, "../..");
@@ -22,39 +19,7 @@ const bin = resolve(root, process.env.TELAR_BIN || "target/debug/telar");
 const shots = join(here, "screenshots");
 mkdirSync(shots, { recursive: true });
 
-let server, base, browser, dataDir, profileDir; // browser: a BrowserContext
-
-function freePort() {
-  return new Promise((ok, fail) => {
-    const s = net.createServer();
-    s.listen(0, "127.0.0.1", () => {
-      const { port } = s.address();
-      s.close(() => ok(port));
-    });
-    s.on("error", fail);
-  });
-}
-
-async function startServer() {
-  const port = await freePort();
-  dataDir = mkdtempSync(join(tmpdir(), "telar-e2e-data-"));
-  server = spawn(bin, ["serve", "--addr", `127.0.0.1:${port}`, "--data-dir", dataDir], {
-    stdio: ["ignore", "ignore", "pipe"],
-  });
-  await new Promise((ok, fail) => {
-    let err = "";
-    const timer = setTimeout(() => fail(new Error(`server did not start: ${err}`)), 20000);
-    server.stderr.on("data", (d) => {
-      err += d;
-      if (err.includes("telar: listening on")) {
-        clearTimeout(timer);
-        ok();
-      }
-    });
-    server.on("exit", (code) => fail(new Error(`server exited (${code}): ${err}`)));
-  });
-  base = `http://127.0.0.1:${port}`;
-}
+let server, base, browser, chromiumHandle; // browser: a BrowserContext
 
 async function rest(path, opts) {
   const r = await fetch(base + path, opts);
@@ -96,53 +61,19 @@ async function createFromPreset(page, preset) {
 // sample for comparing two frames.
 async function canvasStats(page, file) {
   const png = await page.locator("#gl").screenshot({ path: join(shots, file) });
-  return page.evaluate(async (b64) => {
-    const img = new Image();
-    img.src = "data:image/png;base64," + b64;
-    await img.decode();
-    const c = new OffscreenCanvas(img.width, img.height);
-    const g = c.getContext("2d");
-    g.drawImage(img, 0, 0);
-    const d = g.getImageData(0, 0, img.width, img.height).data;
-    const bg = [d[0], d[1], d[2]];
-    let lit = 0;
-    const sample = [];
-    for (let k = 0; k < d.length; k += 4) {
-      if (Math.abs(d[k] - bg[0]) + Math.abs(d[k + 1] - bg[1]) + Math.abs(d[k + 2] - bg[2]) > 24) lit++;
-      if (k % 4000 === 0) sample.push(d[k], d[k + 1], d[k + 2]);
-    }
-    return { lit, total: d.length / 4, sample };
-  }, png.toString("base64"));
+  return pixelStats(page, png);
 }
 
 before(async () => {
-  await startServer();
-  profileDir = mkdtempSync(join(tmpdir(), "telar-e2e-profile-"));
-  // playwright-core refuses --user-data-dir in args: a fresh profile
-  // directory goes through launchPersistentContext instead.
-  browser = await chromium.launchPersistentContext(profileDir, {
-    executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
-    headless: true,
-    args: [
-      "--headless",
-      "--no-sandbox",
-      "--disable-gpu",
-      "--disable-quic",
-      "--no-first-run",
-      "--disable-background-networking",
-      "--disable-component-update",
-      "--disable-sync",
-      // WebGL without a GPU: ANGLE on SwiftShader (software).
-      "--use-angle=swiftshader",
-      "--enable-unsafe-swiftshader",
-    ],
-  });
+  server = await startServer(bin);
+  base = server.base;
+  chromiumHandle = await launchChromium();
+  browser = chromiumHandle.browser;
 });
 
 after(async () => {
-  if (browser) await browser.close();
-  if (server) server.kill("SIGTERM");
-  for (const d of [dataDir, profileDir]) if (d) rmSync(d, { recursive: true, force: true });
+  if (chromiumHandle) await chromiumHandle.close();
+  if (server) server.stop();
 });
 
 test("viewer: create, draw, wind, pin, drag", async () => {

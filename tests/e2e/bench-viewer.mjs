@@ -1,0 +1,92 @@
+// The viewer's drawing rate, measured: frames drawn per second for the
+// "large" preset (a 64 x 64 cloth streaming at 60 frames a second) on a
+// 1024 x 768 canvas in headless Debian chromium with software WebGL.
+//
+//   cargo build --release
+//   TELAR_BIN=target/release/telar node tests/e2e/bench-viewer.mjs [WINDOWS] [SECONDS]
+//
+// It prints each window's figure (frames drawn and received per second, and
+// the CPU time all chromium processes spent per frame drawn), then the
+// median. On a small shared machine the windows differ a lot: the CPU per
+// frame says more about the page's own cost than any single rate does.
+// Not a test: it asserts nothing about speed and fails only when the page
+// does (a console error, no frames).
+
+import { readdirSync, readFileSync } from "node:fs";
+import { resolve, dirname } from "node:path";
+import { fileURLToPath } from "node:url";
+import { startServer, launchChromium, pixelStats } from "./harness.mjs";
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = resolve(here, "../..");
+const bin = resolve(root, process.env.TELAR_BIN || "target/release/telar");
+const windows = Number(process.argv[2] || 5);
+const seconds = Number(process.argv[3] || 5);
+
+// CPU time (ms) used so far by every chromium process (Linux /proc).
+function chromiumCpuMs() {
+  const tick = 10; // USER_HZ = 100 on Linux
+  let t = 0;
+  for (const p of readdirSync("/proc")) {
+    if (!/^\d+$/.test(p)) continue;
+    try {
+      if (!readFileSync(`/proc/${p}/cmdline`, "latin1").includes("chrom")) continue;
+      const f = readFileSync(`/proc/${p}/stat`, "latin1").split(") ")[1].split(" ");
+      t += (Number(f[11]) + Number(f[12])) * tick;
+    } catch {
+      // The process ended between the listing and the read.
+    }
+  }
+  return t;
+}
+
+const server = await startServer(bin);
+let chromium;
+try {
+  chromium = await launchChromium();
+  const browser = chromium.browser;
+  const page = await browser.newPage();
+  const problems = [];
+  page.on("console", (m) => m.type() === "error" && problems.push(m.text()));
+  page.on("pageerror", (e) => problems.push(e.message));
+  await page.setViewportSize({ width: 1400, height: 1000 });
+  await page.goto(`${server.base}/`);
+  await page.selectOption("#preset", "large");
+  await page.click("#create");
+  await page.waitForFunction(() => window.telar.framesDrawn > 3, null, { timeout: 20000 });
+  await page.evaluate(() => window.telar.setCanvasSize(1024, 768));
+  await page.waitForTimeout(3000);
+  const size = await page.evaluate(() => [document.getElementById("gl").width, document.getElementById("gl").height]);
+  const version = browser.browser()?.version() ?? "?";
+  console.log(`viewer benchmark: preset large (64 x 64), canvas ${size[0]} x ${size[1]}, chromium ${version}, ${windows} windows of ${seconds} s`);
+  const rates = [];
+  const cpus = [];
+  for (let w = 0; w < windows; w++) {
+    const read = () => page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now()]);
+    const a = await read();
+    const c0 = chromiumCpuMs();
+    await page.waitForTimeout(seconds * 1000);
+    const b = await read();
+    const c1 = chromiumCpuMs();
+    const secs = (b[2] - a[2]) / 1000;
+    const drawn = (b[0] - a[0]) / secs;
+    const cpu = (c1 - c0) / Math.max(1, b[0] - a[0]);
+    rates.push(drawn);
+    cpus.push(cpu);
+    console.log(`  window ${w + 1}: ${drawn.toFixed(1)} frames drawn/s, ${((b[1] - a[1]) / secs).toFixed(1)} received/s, ${cpu.toFixed(1)} ms chromium CPU per frame drawn`);
+  }
+  // The share of the canvas the cloth covers: the cost of a picture grows with it.
+  const png = await page.locator("#gl").screenshot();
+  const { lit, total } = await pixelStats(page, png);
+  const cover = lit / total;
+  const median = (xs) => xs.slice().sort((p, q) => p - q)[Math.floor(xs.length / 2)];
+  console.log(
+    `median: ${median(rates).toFixed(1)} frames drawn/s (range ${Math.min(...rates).toFixed(1)}-${Math.max(...rates).toFixed(1)}), ` +
+      `${median(cpus).toFixed(1)} ms chromium CPU per frame; the cloth covers ${(100 * cover).toFixed(0)}% of the canvas`,
+  );
+  if (problems.length) throw new Error(`the page reported errors: ${problems.join("; ")}`);
+  if (!rates.some((r) => r > 0)) throw new Error("no frames drawn");
+} finally {
+  if (chromium) await chromium.close();
+  server.stop();
+}
