@@ -2153,7 +2153,7 @@ components:
           enum: [separation-vs-k, damping-vs-kinetic-energy, forces-over-time, rest-time-vs-support]
         quick:
           type: boolean
-          description: With `builtin` only, the shortened version (dt = 1e-4 s, fewer and shorter runs).
+          description: With `builtin` only, the shortened version (fewer and shorter runs).
           default: false
         spec:
           $ref: '#/components/schemas/StudySpec'

@@ -22,13 +22,12 @@ pub struct StudyArgs {
     /// Worker threads, one run each (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// A built-in study's shortened version (dt = 1e-4 s, fewer and shorter
-    /// runs).
+    /// A built-in study's shortened version (fewer and shorter runs).
     #[arg(long)]
     pub quick: bool,
-    /// Time step for every run, s, in place of the study's own (the report
-    /// steps at 1e-5 s; Beeman at 1e-4 s reproduces its results here at a
-    /// tenth of the cost: see the README).
+    /// Time step for every run, s, in place of the study's own (the
+    /// built-ins step at 1e-4 s; the report's 1e-5 s gives the same findings
+    /// at ten times the cost: see the README).
     #[arg(long)]
     pub dt: Option<f64>,
     /// No progress bar.

@@ -1,10 +1,15 @@
 //! The report's four studies (model.md section 7) as named built-ins, each
 //! with the check of the report's finding and the lines theory draws.
 //!
-//! Each comes at two scales: `Full`, the report's sizes and step
-//! (dt = 1e-5 s), and `Quick`, the same set-up at dt = 1e-4 s (still a tenth
-//! of Beeman's limit here), with fewer repetitions and shorter runs, for
-//! tests and a first look.
+//! Each comes at two scales: `Full`, the report's sizes, durations and run
+//! counts, and `Quick`, with fewer repetitions and shorter runs, for tests
+//! and a first look. They step at dt = 1e-4 s ([`DT`]), where the report
+//! steps at 1e-5 s: at these stiffnesses Beeman is then far inside its
+//! limit (`omega_max dt` at most 0.13, for K = 100 000, against sqrt 3),
+//! and the damping and forces studies give the same numbers at both steps
+//! (the README compares them). The full separation and support studies
+//! keep the report's 1e-5 s, where some of their numbers do depend on the
+//! step (see [`separation_spec`] and [`rest_spec`]). `--dt` sets any step.
 
 use serde_json::json;
 
@@ -16,10 +21,10 @@ use crate::cloth::ClothSpec;
 /// Which size of a built-in study to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Scale {
-    /// The report's sizes, dt = 1e-5 s.
+    /// The report's sizes, durations and run counts.
     #[default]
     Full,
-    /// Shortened: dt = 1e-4 s, fewer repetitions, shorter runs.
+    /// Shortened: fewer repetitions, shorter runs.
     Quick,
 }
 
@@ -94,12 +99,16 @@ fn cloth(v: serde_json::Value) -> ClothSpec {
     serde_json::from_value(v).expect("built-in cloth specs are valid JSON for ClothSpec")
 }
 
+/// The built-ins' time step, s (see the module doc).
+pub const DT: f64 = 1e-4;
+
 /// The report's cloth: 15 x 15 (or `n` x `n`), spacing 0.1 m, 1 kg per
 /// particle, topology 8, horizontal at the start, no wind.
 fn report_cloth(n: u32, k: f64, c: f64, pins: &str, scale: Scale, duration: [f64; 2]) -> ClothSpec {
-    let (dt, duration) = match scale {
-        Scale::Full => (1e-5, duration[0]),
-        Scale::Quick => (1e-4, duration[1]),
+    let dt = DT;
+    let duration = match scale {
+        Scale::Full => duration[0],
+        Scale::Quick => duration[1],
     };
     cloth(json!({
         "version": 1,
@@ -130,8 +139,17 @@ fn reps(scale: Scale, full: u32, quick: u32) -> u32 {
 
 /// Study 1: 15 x 15, two corners of one edge pinned, c = 0.99, K in
 /// {100, 1e4, 1e5}, 5 runs each.
+///
+/// The full study steps at the report's 1e-5 s: its settling time for
+/// K = 1e5 depends on how long the stiffest modes ring, and Beeman damps
+/// them by about `(omega dt)^4 / 24` per step, 1e-5 per step at 1e-4 s for
+/// K = 1e5 (a factor e^-0.7 over the 7 s it takes); that moved the
+/// settling time from 7.66 s to 7.21 s.
 pub fn separation_spec(scale: Scale) -> StudySpec {
-    let base = report_cloth(15, 1e4, 0.99, "top_corners", scale, [10.0, 4.0]);
+    let mut base = report_cloth(15, 1e4, 0.99, "top_corners", scale, [10.0, 4.0]);
+    if scale == Scale::Full {
+        base.integrator.dt = 1e-5;
+    }
     study(json!({
         "version": 1,
         "name": "separation-vs-k",
@@ -585,8 +603,18 @@ fn forces_analysis(plan: &Plan, agg: &Aggregate) -> Analysis {
 
 /// Study 4: 10 x 10, K = 1e4, c = 0.5; 1 to 10 pins on one edge, chosen at
 /// random, 15 runs each; each run stops at rest.
+///
+/// The full study steps at the report's 1e-5 s. The time to rest is where
+/// a slowly ringing cloth's energy last crosses a threshold, so it moves by
+/// whole half-periods of the ringing with small changes in the motion:
+/// for the whole edge pinned it comes out 23.19, 24.70, 23.69, 23.08,
+/// 20.72 and 20.73 s at dt = 2e-4, 1e-4, 5e-5, 2e-5, 1e-5 and 5e-6 s.
+/// Only from 1e-5 s on does it stop depending on the step.
 pub fn rest_spec(scale: Scale) -> StudySpec {
     let mut base = report_cloth(10, 1e4, 0.5, "none", scale, [60.0, 60.0]);
+    if scale == Scale::Full {
+        base.integrator.dt = 1e-5;
+    }
     base.run.stop_at_rest = true;
     // Rest as the report has it: kinetic energy gone and gravitational
     // energy no longer changing. 1e-4 J per particle is a speed of 1.4 cm/s.
@@ -605,6 +633,39 @@ pub fn rest_spec(scale: Scale) -> StudySpec {
         "series": ["kinetic"],
         "seed": 4
     }))
+}
+
+/// The least-squares slope of y against x over every run, and its
+/// standard error, from each point's x, mean, sd and run count (the same as
+/// fitting the runs one by one: the residuals split into the spread within
+/// each point and the means' distance from the line).
+fn slope_of_runs(x: &[f64], mean: &[f64], sd: &[f64], n: &[usize]) -> (f64, f64) {
+    let w: Vec<f64> = n.iter().map(|&k| k as f64).collect();
+    let total: f64 = w.iter().sum();
+    if total < 3.0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let xm = x.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / total;
+    let ym = mean.iter().zip(&w).map(|(y, w)| y * w).sum::<f64>() / total;
+    let sxx: f64 = x.iter().zip(&w).map(|(x, w)| w * (x - xm).powi(2)).sum();
+    let sxy: f64 = x
+        .iter()
+        .zip(mean)
+        .zip(&w)
+        .map(|((x, y), w)| w * (x - xm) * (y - ym))
+        .sum();
+    let slope = sxy / sxx;
+    let rss: f64 = x
+        .iter()
+        .zip(mean)
+        .zip(sd)
+        .zip(&w)
+        .map(|(((x, y), s), w)| {
+            let within = if *w > 1.0 { (w - 1.0) * s * s } else { 0.0 };
+            within + w * (y - ym - slope * (x - xm)).powi(2)
+        })
+        .sum();
+    (slope, (rss / (total - 2.0) / sxx).sqrt())
 }
 
 fn rest_analysis(plan: &Plan, agg: &Aggregate) -> Analysis {
@@ -657,13 +718,21 @@ fn rest_analysis(plan: &Plan, agg: &Aggregate) -> Analysis {
         .position(|&c| c >= edge / 2.0)
         .unwrap_or(n - 1);
     let rank = spearman(&counts, &mean);
+    let (slope, se) = slope_of_runs(&counts, &mean, &sd, &reached);
     a.findings.push(Finding {
         claim: "The more support, the sooner the cloth is at rest.".into(),
         measured: format!(
             "Mean time to rest per number of pins: {table}. Spearman rank correlation between \
-             pins and time: {rank:.2}."
+             pins and mean time: {rank:.2}. Least-squares slope of time against pins over all \
+             runs: {} ± {} s per pin (standard error), {} s from {} to {} pins. The claim \
+             holds if the slope is below zero by more than two standard errors.",
+            fmt(slope),
+            fmt(se),
+            fmt(slope * (counts[counts.len() - 1] - counts[0])),
+            counts[0],
+            counts[counts.len() - 1],
         ),
-        holds: all && rank < -0.5 && first > last,
+        holds: all && slope + 2.0 * se < 0.0,
     });
     let tail: Vec<f64> = mean[half..].to_vec();
     let tail_spread = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
@@ -791,6 +860,42 @@ mod tests {
             sign_changes(&t, &[-1.0, -0.001, 1.0, 1.0, -1.0], 0.01),
             vec![2.0, 4.0]
         );
+    }
+
+    /// The slope from point summaries is the slope of the runs themselves.
+    #[test]
+    fn slope_from_summaries_matches_the_runs() {
+        // Runs: x = 1: 3, 5; x = 2: 2, 2, 5; x = 4: 1.
+        let runs = [
+            (1.0, 3.0),
+            (1.0, 5.0),
+            (2.0, 2.0),
+            (2.0, 2.0),
+            (2.0, 5.0),
+            (4.0, 1.0),
+        ];
+        let n = runs.len() as f64;
+        let xm = runs.iter().map(|r| r.0).sum::<f64>() / n;
+        let ym = runs.iter().map(|r| r.1).sum::<f64>() / n;
+        let sxx: f64 = runs.iter().map(|r| (r.0 - xm).powi(2)).sum();
+        let b = runs.iter().map(|r| (r.0 - xm) * (r.1 - ym)).sum::<f64>() / sxx;
+        let rss: f64 = runs
+            .iter()
+            .map(|r| (r.1 - ym - b * (r.0 - xm)).powi(2))
+            .sum();
+        let se = (rss / (n - 2.0) / sxx).sqrt();
+        let sd = |v: &[f64]| {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
+        };
+        let (slope, err) = slope_of_runs(
+            &[1.0, 2.0, 4.0],
+            &[4.0, 3.0, 1.0],
+            &[sd(&[3.0, 5.0]), sd(&[2.0, 2.0, 5.0]), 0.0],
+            &[2, 3, 1],
+        );
+        assert!((slope - b).abs() < 1e-12, "{slope} vs {b}");
+        assert!((err - se).abs() < 1e-12, "{err} vs {se}");
     }
 
     #[test]

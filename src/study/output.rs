@@ -88,7 +88,7 @@ fn runs_csv(plan: &Plan, results: &[RunResult]) -> String {
         }
     }
     out.push_str(
-        ",repetition,seed,pins,status,steps,simulated_time,wall_time,time_to_rest,\
+        ",repetition,seed,pinned_at,same_as,status,steps,simulated_time,wall_time,time_to_rest,\
          separation_settled,peak_kinetic,final_mean_separation,final_pin_reaction_y,error\n",
     );
     for r in results {
@@ -104,10 +104,11 @@ fn runs_csv(plan: &Plan, results: &[RunResult]) -> String {
             .unwrap_or_default();
         let _ = write!(
             out,
-            ",{},{},{},{},{}",
+            ",{},{},{},{},{},{}",
             r.repetition,
             r.seed,
             pins.join(" "),
+            r.same_as.map_or(String::new(), |x| x.to_string()),
             status,
             r.steps
         );
@@ -428,7 +429,8 @@ fn report_md(
     md.push_str(
         "## Files\n\n- `series_<observable>.csv`: time, then per point the mean, sd, min and max \
          over the repetitions still running, and their count.\n- `runs.csv`: one row per run \
-         (seed, pins, status, time to rest, ...).\n- `points.csv`: per point, mean and sd of the \
+         (seed, `pinned_at`: the random pins' positions along the edge, `same_as`: the repetition \
+         it repeats exactly, copied rather than run again, status, time to rest, ...).\n- `points.csv`: per point, mean and sd of the \
          run summaries.\n- `study.json`: the study as run; `summary.json`: findings and files.\n",
     );
     md

@@ -6,6 +6,7 @@
 //! independent runs need no synchronisation at all. A run depends only on
 //! its point and its seed, so results are the same on any thread count.
 
+use std::collections::HashMap;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
@@ -51,6 +52,10 @@ pub struct RunResult {
     pub seed: u64,
     /// Positions along the edge of the randomly chosen pins (empty without).
     pub pins: Vec<u32>,
+    /// The earlier repetition of the same point that this run repeats
+    /// exactly (same pins, and nothing else drawn from the seed): its
+    /// results were copied, not computed again, and its wall time is 0.
+    pub same_as: Option<u32>,
     pub status: RunStatus,
     pub error: Option<String>,
     pub steps: u64,
@@ -108,9 +113,8 @@ fn choose(rng: &mut ChaCha8Rng, edge: u32, count: u32) -> Vec<u32> {
     out
 }
 
-/// Run one repetition of one point.
-pub fn run_one(plan: &Plan, point: &Point, repetition: u32, progress: &Progress) -> RunResult {
-    let started = Instant::now();
+/// A run's seed, its random stream after choosing the pins, and the pins.
+fn seed_and_pins(plan: &Plan, point: &Point, repetition: u32) -> (u64, ChaCha8Rng, Vec<u32>) {
     let seed = run_seed(plan.spec.seed, point.index, repetition);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let pins = match point.random_pins {
@@ -123,6 +127,20 @@ pub fn run_one(plan: &Plan, point: &Point, repetition: u32, progress: &Progress)
         }
         None => Vec::new(),
     };
+    (seed, rng, pins)
+}
+
+/// Whether a run's seed reaches the simulation only through the choice of
+/// pins: no jitter, no gusts (the only other user of the seed). Then two
+/// repetitions of a point with the same pins are the same run.
+fn seed_only_picks_pins(plan: &Plan, point: &Point) -> bool {
+    plan.spec.jitter == 0.0 && point.spec.wind.gusts.is_none()
+}
+
+/// Run one repetition of one point.
+pub fn run_one(plan: &Plan, point: &Point, repetition: u32, progress: &Progress) -> RunResult {
+    let started = Instant::now();
+    let (seed, mut rng, pins) = seed_and_pins(plan, point, repetition);
     let mut cloth = with_pins(&point.spec, point.random_pins, &pins);
     cloth.seed = seed;
     let mut result = RunResult {
@@ -130,6 +148,7 @@ pub fn run_one(plan: &Plan, point: &Point, repetition: u32, progress: &Progress)
         repetition,
         seed,
         pins,
+        same_as: None,
         status: RunStatus::Finished,
         error: None,
         steps: 0,
@@ -240,6 +259,11 @@ pub fn settled(t: &[f64], y: &[f64], y0: f64) -> Option<f64> {
 
 /// Run every run of the plan on `threads` workers; results in plan order
 /// (point-major, then repetition). `on_done` is called after each run.
+///
+/// A repetition that would repeat an earlier one exactly (see
+/// [`seed_only_picks_pins`]: a random choice of pins that came out the
+/// same) is not run again: it gets a copy of that run's results, marked
+/// with `same_as`. The output is the same as running it.
 pub fn run_all(
     plan: &Plan,
     threads: usize,
@@ -250,7 +274,8 @@ pub fn run_all(
     let jobs: Vec<(usize, u32)> = (0..plan.points.len())
         .flat_map(|p| (0..reps).map(move |r| (p, r)))
         .collect();
-    let total: u64 = plan
+    // Steps of one run of each point at full length.
+    let steps: Vec<u64> = plan
         .points
         .iter()
         .map(|pt| {
@@ -260,27 +285,61 @@ pub fn run_all(
                 &(0..pt.random_pins.map_or(0, |r| r.count)).collect::<Vec<_>>(),
             ))
             .map_or(0, |p| p.steps)
-                * u64::from(reps)
         })
-        .sum();
+        .collect();
+    // For each job, the job it repeats exactly, if any.
+    let mut first: HashMap<(usize, Vec<u32>), usize> = HashMap::new();
+    let repeats: Vec<Option<usize>> = jobs
+        .iter()
+        .enumerate()
+        .map(|(k, &(p, r))| {
+            let point = &plan.points[p];
+            if !seed_only_picks_pins(plan, point) {
+                return None;
+            }
+            let (_, _, pins) = seed_and_pins(plan, point, r);
+            let j = *first.entry((p, pins)).or_insert(k);
+            (j != k).then_some(j)
+        })
+        .collect();
+    let mut copies: Vec<Vec<usize>> = vec![Vec::new(); jobs.len()];
+    for (k, j) in repeats.iter().enumerate() {
+        if let Some(j) = *j {
+            copies[j].push(k);
+        }
+    }
+    let to_run: Vec<usize> = (0..jobs.len()).filter(|&k| repeats[k].is_none()).collect();
+    let total: u64 = jobs.iter().map(|&(p, _)| steps[p]).sum();
     progress.steps_total.store(total, Ordering::Relaxed);
     progress.runs_total.store(jobs.len(), Ordering::Relaxed);
     let next = AtomicUsize::new(0);
     let slots: Mutex<Vec<Option<RunResult>>> = Mutex::new(vec![None; jobs.len()]);
     std::thread::scope(|s| {
-        for _ in 0..threads.clamp(1, jobs.len().max(1)) {
+        for _ in 0..threads.clamp(1, to_run.len().max(1)) {
             s.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(p, r)) = jobs.get(k) else { break };
+                while let Some(&k) = to_run.get(next.fetch_add(1, Ordering::Relaxed)) {
                     if progress.cancel.load(Ordering::Relaxed) {
                         break;
                     }
+                    let (p, r) = jobs[k];
                     let res = run_one(plan, &plan.points[p], r, progress);
-                    progress.runs_done.fetch_add(1, Ordering::Relaxed);
-                    on_done(&res);
-                    if let Ok(mut v) = slots.lock() {
-                        v[k] = Some(res);
+                    let mut done = vec![(k, res)];
+                    for &c in &copies[k] {
+                        let (_, rep) = jobs[c];
+                        let mut copy = done[0].1.clone();
+                        copy.repetition = rep;
+                        copy.seed = run_seed(plan.spec.seed, p, rep);
+                        copy.same_as = Some(r);
+                        copy.wall_time = 0.0;
+                        progress.steps_done.fetch_add(steps[p], Ordering::Relaxed);
+                        done.push((c, copy));
+                    }
+                    for (k, res) in done {
+                        progress.runs_done.fetch_add(1, Ordering::Relaxed);
+                        on_done(&res);
+                        if let Ok(mut v) = slots.lock() {
+                            v[k] = Some(res);
+                        }
                     }
                 }
             });
@@ -316,6 +375,62 @@ mod tests {
             assert!(c.windows(2).all(|w| w[0] < w[1]));
             assert!(c.iter().all(|&x| x < 10));
         }
+    }
+
+    /// A repetition that draws the same pins as an earlier one is copied
+    /// from it, and the copy is what running it gives.
+    #[test]
+    fn a_repeated_run_is_copied_exactly() {
+        let spec = super::super::spec::parse(
+            r#"{"version": 1, "name": "memo",
+                "base": {"version": 1, "grid": {"nx": 4, "ny": 4, "spacing": 0.1},
+                         "springs": {"stiffness": 1000}, "damping": 1.0,
+                         "integrator": {"method": "beeman", "dt": 1e-3},
+                         "run": {"duration": 0.2, "record_interval": 0.01}},
+                "vary": [{"parameter": "random_pins.count", "values": [1, 4]}],
+                "random_pins": {"edge": "top", "count": 1},
+                "repetitions": 6, "series": ["kinetic"], "seed": 9}"#,
+        )
+        .expect("valid study");
+        let plan = super::super::spec::plan(spec).expect("plans");
+        let progress = Progress::default();
+        let out = run_all(&plan, 2, &progress, &|_| {});
+        assert_eq!(out.len(), 12);
+        assert_eq!(progress.runs_done.load(Ordering::Relaxed), 12);
+        assert_eq!(
+            progress.steps_done.load(Ordering::Relaxed),
+            progress.steps_total.load(Ordering::Relaxed)
+        );
+        // Four pins out of four: every repetition is the first.
+        let whole: Vec<&RunResult> = out.iter().filter(|r| r.point == 1).collect();
+        assert!(whole[1..].iter().all(|r| r.same_as == Some(0)));
+        // One pin out of four, six times: some pin comes up twice.
+        let one: Vec<&RunResult> = out.iter().filter(|r| r.point == 0).collect();
+        let copy = one
+            .iter()
+            .find(|r| r.same_as.is_some())
+            .expect("six draws of one of four positions repeat one");
+        let of = one[copy.same_as.expect("a copy") as usize];
+        assert_eq!(copy.pins, of.pins);
+        assert_eq!(of.same_as, None);
+        for r in whole.iter().skip(1).chain([copy]) {
+            let again = run_one(
+                &plan,
+                &plan.points[r.point],
+                r.repetition,
+                &Progress::default(),
+            );
+            assert_eq!(again.seed, r.seed);
+            assert_eq!(again.pins, r.pins);
+            assert_eq!(again.times, r.times);
+            assert_eq!(again.series, r.series);
+            assert_eq!(again.steps, r.steps);
+            assert_eq!(again.peak_kinetic.to_bits(), r.peak_kinetic.to_bits());
+        }
+        // Distinct draws were all run.
+        let ran = one.iter().filter(|r| r.same_as.is_none()).count();
+        let distinct: std::collections::HashSet<&Vec<u32>> = one.iter().map(|r| &r.pins).collect();
+        assert_eq!(ran, distinct.len());
     }
 
     #[test]
