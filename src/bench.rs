@@ -44,7 +44,11 @@ pub fn workload(n: u32, method: Method) -> ClothSpec {
             preset: PinPreset::TopEdge,
             points: Vec::new(),
         },
-        integrator: IntegratorSpec { method, dt: 1e-5 },
+        integrator: IntegratorSpec {
+            method,
+            dt: 1e-5,
+            ..IntegratorSpec::default()
+        },
         run: RunSpec::default(),
         seed: 0,
     }

@@ -76,6 +76,7 @@ pub fn workload(n: u32, dt: f64) -> ClothSpec {
         integrator: IntegratorSpec {
             method: Method::Beeman,
             dt,
+            ..IntegratorSpec::default()
         },
         run: RunSpec {
             duration: 10_000.0,

@@ -97,6 +97,29 @@ impl Springs {
     }
 }
 
+/// Every spring of `stencil` on an `nx x ny` grid, once each (`a < b`,
+/// from its forward end), in row-major order of the near end.
+pub fn springs_of(stencil: &[StencilTerm], nx: usize, ny: usize) -> Springs {
+    let mut springs = Springs::default();
+    // Forward offsets only, so that each spring appears once with a < b.
+    for j in 0..ny as i64 {
+        for i in 0..nx as i64 {
+            for t in stencil {
+                let forward = t.dj > 0 || (t.dj == 0 && t.di > 0);
+                let (qi, qj) = (i + t.di, j + t.dj);
+                if forward && qi >= 0 && qj >= 0 && qi < nx as i64 && qj < ny as i64 {
+                    springs.a.push((j * nx as i64 + i) as u32);
+                    springs.b.push((qj * nx as i64 + qi) as u32);
+                    springs.rest.push(t.rest);
+                    springs.k.push(t.k);
+                    springs.family.push(t.family);
+                }
+            }
+        }
+    }
+    springs
+}
+
 /// The cloth's fixed structure: grid, springs, triangles, pins.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
@@ -139,23 +162,7 @@ impl Mesh {
                 family,
             })
             .collect();
-        let mut springs = Springs::default();
-        // Forward offsets only, so that each spring appears once with a < b.
-        for j in 0..ny as i64 {
-            for i in 0..nx as i64 {
-                for t in &stencil {
-                    let forward = t.dj > 0 || (t.dj == 0 && t.di > 0);
-                    let (qi, qj) = (i + t.di, j + t.dj);
-                    if forward && qi >= 0 && qj >= 0 && qi < nx as i64 && qj < ny as i64 {
-                        springs.a.push((j * nx as i64 + i) as u32);
-                        springs.b.push((qj * nx as i64 + qi) as u32);
-                        springs.rest.push(t.rest);
-                        springs.k.push(t.k);
-                        springs.family.push(t.family);
-                    }
-                }
-            }
-        }
+        let springs = springs_of(&stencil, nx, ny);
         let mut triangles = Vec::with_capacity(2 * nx.saturating_sub(1) * ny.saturating_sub(1));
         for j in 0..ny.saturating_sub(1) {
             for i in 0..nx.saturating_sub(1) {

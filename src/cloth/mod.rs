@@ -5,6 +5,7 @@
 
 pub mod forces;
 pub mod integrators;
+pub mod linsolve;
 pub mod mesh;
 pub mod observe;
 pub mod par;

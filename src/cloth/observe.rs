@@ -41,6 +41,9 @@ pub struct Observables {
     pub mean_separation: f64,
     /// Largest `l / L0 - 1` over all springs.
     pub max_strain: f64,
+    /// Conjugate gradient iterations of the last step (implicit Euler;
+    /// 0 for the explicit methods).
+    pub cg_iterations: u32,
     /// Sum of spring forces on free particles.
     pub force_internal: [f64; 3],
     /// Sum of gravity, drag, wind and drag handles on free particles.
@@ -69,6 +72,7 @@ impl Observables {
             "energy_balance",
             "mean_separation",
             "max_strain",
+            "cg_iterations",
         ]
         .iter()
         .map(|s| s.to_string())
@@ -102,6 +106,7 @@ impl Observables {
             self.energy_balance,
             self.mean_separation,
             self.max_strain,
+            f64::from(self.cg_iterations),
         ];
         for a in [
             self.force_internal,
@@ -218,6 +223,7 @@ impl Observer {
                 0.0
             },
             max_strain: if sp.is_empty() { 0.0 } else { max_strain },
+            cg_iterations: sim.solver_iterations(),
             force_internal: internal.into(),
             force_external: external.into(),
             force_net: (internal + external).into(),

@@ -18,6 +18,12 @@ pub const MAX_PARTICLES: u64 = 1 << 20;
 pub const MAX_STEPS: u64 = 10_000_000_000;
 /// Largest number of recorded frames in one run.
 pub const MAX_FRAMES: u64 = 100_000;
+/// Largest step of the implicit integrator, s. Implicit Euler is stable at
+/// any step; past this a step no longer resolves the swing of a cloth of
+/// ordinary size (a pendulum of 1 m swings with a period of 2 s).
+pub const MAX_IMPLICIT_DT: f64 = 0.1;
+/// Most conjugate gradient iterations per implicit step.
+pub const MAX_CG_ITERATIONS: u32 = 100_000;
 /// Largest accepted magnitude of dimensional inputs (mass, stiffness, ...).
 pub const MAX_MAGNITUDE: f64 = 1e9;
 
@@ -148,6 +154,10 @@ pub struct Params {
     pub pins: Vec<usize>,
     pub method: Method,
     pub dt: f64,
+    /// Relative tolerance of the implicit step's conjugate gradient solve.
+    pub cg_tolerance: f64,
+    /// Iteration cap of that solve.
+    pub cg_max_iterations: u32,
     /// Total steps of the run.
     pub steps: u64,
     /// Steps between recorded frames.
@@ -244,6 +254,22 @@ impl Params {
         c.vector("wind.velocity", w.velocity);
         let gusts = w.gusts.as_ref().map(|gs| c.gusts(gs, w.velocity));
         c.positive("integrator.dt", spec.integrator.dt);
+        let it = &spec.integrator;
+        if !(it.cg_tolerance.is_finite() && it.cg_tolerance > 0.0 && it.cg_tolerance < 1.0) {
+            c.fail(
+                "integrator.cg_tolerance",
+                format!(
+                    "must be a number above 0 and below 1, got {}",
+                    it.cg_tolerance
+                ),
+            );
+        }
+        c.int_range(
+            "integrator.cg_max_iterations",
+            u64::from(it.cg_max_iterations),
+            1,
+            u64::from(MAX_CG_ITERATIONS),
+        );
         let r = &spec.run;
         c.positive("run.duration", r.duration);
         c.positive("run.record_interval", r.record_interval);
@@ -341,7 +367,7 @@ impl Params {
                 c.fail(
                     "integrator.dt",
                     format!(
-                        "must be at most {:.4e} s for {} (explicit stability bound {}), got {dt:e}",
+                        "must be at most {:.4e} s for {} ({}), got {dt:e}",
                         bound.dt_max,
                         spec.integrator.method.name(),
                         bound.explain
@@ -376,6 +402,8 @@ impl Params {
             pins,
             method: spec.integrator.method,
             dt,
+            cg_tolerance: it.cg_tolerance,
+            cg_max_iterations: it.cg_max_iterations,
             steps,
             record_every,
             stop_at_rest: r.stop_at_rest,
@@ -580,6 +608,14 @@ pub fn stable_dt(
         Method::Rk4 => 2.0 * std::f64::consts::SQRT_2,
         Method::Beeman => 3.0f64.sqrt(),
         Method::SymplecticEuler | Method::VelocityVerlet => 2.0,
+        Method::ImplicitEuler => {
+            return StableDt {
+                dt_max: MAX_IMPLICIT_DT,
+                explain: format!(
+                    "implicit Euler is stable at any step; telar caps it at {MAX_IMPLICIT_DT} s so that a step resolves the swing"
+                ),
+            };
+        }
     };
     let omega_max = (2.0 * k_max / mass).sqrt();
     let dt_spring = if omega_max > 0.0 {
@@ -597,14 +633,14 @@ pub fn stable_dt(
         StableDt {
             dt_max: dt_damp,
             explain: format!(
-                "2 m / (c + k_f + 2 sum kd) with m = {mass} kg, damping sum {damp_sum} kg/s"
+                "explicit stability bound 2 m / (c + k_f + 2 sum kd) with m = {mass} kg, damping sum {damp_sum} kg/s"
             ),
         }
     } else {
         StableDt {
             dt_max: dt_spring,
             explain: format!(
-                "{reach:.4} / omega_max, omega_max = sqrt(2 k_max / m) = {omega_max:.4e} rad/s with k_max = {k_max} N/m, m = {mass} kg"
+                "explicit stability bound {reach:.4} / omega_max, omega_max = sqrt(2 k_max / m) = {omega_max:.4e} rad/s with k_max = {k_max} N/m, m = {mass} kg"
             ),
         }
     }

@@ -119,7 +119,7 @@ impl Simulation {
             v: Field3::zeros(mesh.nx, mesh.ny),
         };
         let forces = ForceModel::new(&params, &mesh, split);
-        let integrator = new_integrator(params.method, mesh.nx, mesh.ny);
+        let integrator = new_integrator(&params);
         let gusts = params.gusts.map(|g| GustWalk::new(g, params.seed));
         let row_sums = vec![[0.0; 2]; mesh.ny];
         let pinned = mesh.pinned.clone();
@@ -163,6 +163,10 @@ impl Simulation {
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
         self.step as f64 * self.params.dt
+    }
+    /// Linear solver iterations of the last step (0 for explicit methods).
+    pub fn solver_iterations(&self) -> u32 {
+        self.integrator.solver_iterations()
     }
     /// Threads that step this simulation.
     pub fn threads(&self) -> usize {

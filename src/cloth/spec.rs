@@ -170,6 +170,15 @@ pub struct IntegratorSpec {
     /// Time step, s. Default 1e-5.
     #[serde(default = "default_dt")]
     pub dt: f64,
+    /// Implicit Euler only: the conjugate gradient solve of a step stops
+    /// once the preconditioned residual is this fraction of the right-hand
+    /// side's, `|r|_P <= tol |b|_P`. Above 0, below 1. Default 1e-6.
+    #[serde(default = "default_cg_tolerance")]
+    pub cg_tolerance: f64,
+    /// Implicit Euler only: most conjugate gradient iterations per step
+    /// (the step then takes the solution so far). 1 to 100 000. Default 1000.
+    #[serde(default = "default_cg_max_iterations")]
+    pub cg_max_iterations: u32,
 }
 
 impl Default for IntegratorSpec {
@@ -177,6 +186,8 @@ impl Default for IntegratorSpec {
         Self {
             method: Method::default(),
             dt: default_dt(),
+            cg_tolerance: default_cg_tolerance(),
+            cg_max_iterations: default_cg_max_iterations(),
         }
     }
 }
@@ -190,15 +201,18 @@ pub enum Method {
     SymplecticEuler,
     VelocityVerlet,
     Rk4,
+    /// Linearised backward Euler after Baraff & Witkin (1998).
+    ImplicitEuler,
 }
 
 impl Method {
     /// Every method, in a fixed order.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::Beeman,
         Method::SymplecticEuler,
         Method::VelocityVerlet,
         Method::Rk4,
+        Method::ImplicitEuler,
     ];
 
     /// The name used in specs.
@@ -208,7 +222,13 @@ impl Method {
             Method::SymplecticEuler => "symplectic_euler",
             Method::VelocityVerlet => "velocity_verlet",
             Method::Rk4 => "rk4",
+            Method::ImplicitEuler => "implicit_euler",
         }
+    }
+
+    /// Whether the method solves a system per step (no explicit step bound).
+    pub fn is_implicit(self) -> bool {
+        self == Method::ImplicitEuler
     }
 }
 
@@ -287,6 +307,12 @@ fn default_topology() -> u32 {
 }
 fn default_dt() -> f64 {
     1e-5
+}
+fn default_cg_tolerance() -> f64 {
+    1e-6
+}
+fn default_cg_max_iterations() -> u32 {
+    1000
 }
 fn default_duration() -> f64 {
     1.0

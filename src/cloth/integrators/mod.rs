@@ -6,10 +6,15 @@
 //! | symplectic (semi-implicit) Euler | `symplectic_euler.rs` | 1 | 1 |
 //! | velocity Verlet | `verlet.rs` | 2 | 1 |
 //! | classic Runge-Kutta | `rk4.rs` | 4 | 4 |
+//! | implicit Euler after Baraff & Witkin (large steps) | `implicit_euler.rs` | 1 | 1, and one conjugate gradient solve |
+//!
+//! The explicit methods are stable below `params::stable_dt`; implicit
+//! Euler at any step (the spec caps it at `params::MAX_IMPLICIT_DT`).
 //!
 //! A new method is one file and one arm in [`new_integrator`].
 
 pub mod beeman;
+pub mod implicit_euler;
 pub mod rk4;
 pub mod symplectic_euler;
 pub mod verlet;
@@ -17,6 +22,7 @@ pub mod verlet;
 use rayon::prelude::*;
 
 use super::forces::ForceModel;
+use super::params::Params;
 use super::spec::Method;
 use super::state::{Field3, State};
 
@@ -40,15 +46,26 @@ pub trait Integrator: Send + std::fmt::Debug {
     ) -> bool;
     /// Forget any history; the next step starts afresh from the state.
     fn reset(&mut self);
+    /// Linear solver iterations of the last step (0 for explicit methods).
+    fn solver_iterations(&self) -> u32 {
+        0
+    }
 }
 
-/// The integrator for `method`, with buffers for an `nx x ny` grid.
-pub fn new_integrator(method: Method, nx: usize, ny: usize) -> Box<dyn Integrator> {
-    match method {
+/// The integrator a validated spec asks for, with buffers for its grid.
+pub fn new_integrator(p: &Params) -> Box<dyn Integrator> {
+    let (nx, ny) = (p.nx, p.ny);
+    match p.method {
         Method::Beeman => Box::new(beeman::Beeman::new(nx, ny)),
         Method::SymplecticEuler => Box::new(symplectic_euler::SymplecticEuler::new(nx, ny)),
         Method::VelocityVerlet => Box::new(verlet::VelocityVerlet::new(nx, ny)),
         Method::Rk4 => Box::new(rk4::Rk4::new(nx, ny)),
+        Method::ImplicitEuler => Box::new(implicit_euler::ImplicitEuler::new(
+            nx,
+            ny,
+            p.cg_tolerance,
+            p.cg_max_iterations,
+        )),
     }
 }
 
