@@ -7,6 +7,8 @@
 //!   simulation loop. Synchronous, deterministic, no I/O.
 //! - [`io`]: extended XYZ trajectories, CSV series, atomic file writes.
 //! - [`run`]: a batch run from a spec to an output folder.
+//! - [`equilibrium`]: the rest shape of a spec, found by minimising its
+//!   energy, as files.
 //! - [`bench`]: the standard throughput workload and the reference program.
 //! - [`session`]: sessions as actors: a worker thread per cloth, commands
 //!   on a bounded channel, frames latest-wins, events, limits.
@@ -18,6 +20,7 @@
 pub mod bench;
 pub mod cli;
 pub mod cloth;
+pub mod equilibrium;
 pub mod io;
 pub mod run;
 pub mod server;

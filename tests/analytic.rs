@@ -262,7 +262,11 @@ fn without_external_forces_momentum_is_conserved_by_every_integrator() {
         s.springs.topology = 12;
         s.springs.stiffness = 1000.0;
         s.springs.damper = 1.0;
-        let mut sim = sim(&with_method(s, method, 1e-4), 1);
+        let mut s = with_method(s, method, 1e-4);
+        // Implicit Euler moves momentum by its CG residual (the spring terms
+        // cancel pairwise, the residual need not): solve tightly.
+        s.integrator.cg_tolerance = 1e-13;
+        let mut sim = sim(&s, 1);
         let mut rng = Lcg(7);
         let st = sim.state_mut();
         for p in 0..20 {

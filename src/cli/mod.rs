@@ -1,6 +1,8 @@
-//! The `telar` command line: `serve`, `run`, `validate`, `study`, `bench`.
+//! The `telar` command line: `serve`, `run`, `equilibrium`, `validate`,
+//! `study`, `bench`.
 
 mod bench;
+mod equilibrium;
 mod healthcheck;
 mod load;
 mod run;
@@ -77,6 +79,22 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// The rest shape of a spec, found by minimising its energy (no
+    /// stepping): equilibrium.xyz and equilibrium.json.
+    Equilibrium {
+        /// The cloth spec (JSON).
+        spec: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Largest net force left on a free particle, N (default 1e-9 of one
+        /// particle's weight).
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Most Newton iterations.
+        #[arg(long, default_value_t = crate::cloth::equilibrium::DEFAULT_MAX_ITERATIONS)]
+        max_iterations: u32,
+    },
     /// Run one of the report's studies, or a sweep from a study spec: a
     /// folder of CSV series, summaries, SVG/PNG plots and report.md.
     Study(study::StudyArgs),
@@ -128,6 +146,12 @@ pub fn main(cli: Cli) -> ExitCode {
             threads,
             quiet,
         } => run::run(&spec, out, threads, quiet),
+        Command::Equilibrium {
+            spec,
+            out,
+            tolerance,
+            max_iterations,
+        } => equilibrium::equilibrium(&spec, out, tolerance, max_iterations),
         Command::Validate { spec } => run::validate(&spec),
         Command::Study(args) => study::study(args),
         Command::Bench {

@@ -12,7 +12,7 @@ pub const EXIT_BAD_SPEC: u8 = 2;
 /// Exit code of a run that diverged.
 pub const EXIT_DIVERGED: u8 = 3;
 
-fn load(path: &Path) -> Result<(ClothSpec, Params), ExitCode> {
+pub(super) fn load(path: &Path) -> Result<(ClothSpec, Params), ExitCode> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) => {
