@@ -120,6 +120,8 @@ tags:
     description: The latest frame, and the files of a recorded session.
   - name: stream
     description: The WebSocket stream of a session; protocol in `api/stream.md`.
+  - name: equilibrium
+    description: The rest shape of a cloth, found by minimising its energy instead of stepping to rest.
   - name: studies
     description: Start, watch, cancel and delete studies (sweeps of many batch runs), and download their files.
 
@@ -945,6 +947,66 @@ paths:
                   code: limit_reached
                   message: session s1 already has 16 clients, the limit
 
+  /api/v1/equilibrium:
+    post:
+      tags: [equilibrium]
+      operationId: solveEquilibrium
+      summary: Find the rest shape of a cloth
+      description: |
+        The static shape of the cloth a spec describes, found directly by
+        minimising its total potential energy (elastic + gravitational)
+        over the free particles' positions, pinned ones held: Newton's
+        method with Levenberg-Marquardt regularisation, a backtracking line
+        search and conjugate gradient inner solves (the energy method of
+        `docs/model.md` section 8; what `telar equilibrium` writes). Drag and
+        dampers do no work at rest and play no part; the spec's integrator
+        and run are ignored. The answer comes once the solve ends (it runs
+        off the request threads).
+
+        Refused with 422 `invalid_body` for a body of the wrong shape, 422
+        `invalid_spec` for a spec that breaks a rule, that has a wind force
+        (`spec.wind.viscosity`: the wind's force along the surface normal
+        is the gradient of no potential) or that pins nothing under gravity
+        (`spec.pins`), or for bad options (`tolerance`, `max_iterations`),
+        and 422 `invalid_value` for a cloth over `--max-particles`
+        (`spec.grid`).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/EquilibriumRequest'
+            example:
+              spec:
+                version: 1
+                grid: { nx: 15, ny: 15, spacing: 0.1, orientation: vertical }
+                springs: { topology: 8, stiffness: 10000 }
+                pins: { preset: top_corners }
+      responses:
+        '200':
+          description: The solve ended (see `converged`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/EquilibriumReport'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          description: The body has the wrong shape, the spec breaks a rule or has no rest shape this solver finds, or an option is out of range.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: invalid_spec
+                  message: 'spec.wind.viscosity: must be 0 for the rest-shape solver (the wind''s force along the surface normal is the gradient of no potential), got 0.5'
+                  field: spec.wind.viscosity
+
   /api/v1/studies:
     get:
       tags: [studies]
@@ -1726,23 +1788,41 @@ components:
         dt:
           type: number
           description: |
-            Time step, s. Above 0, and at most the method's explicit
+            Time step, s. Above 0, and for the explicit methods at most their
             stability bound for this cloth: `limit / omega_max` with
             `omega_max = sqrt(2 k_max / m)` (`k_max` the largest stiffness sum
             at a particle) and `limit` √3 for Beeman, 2 for symplectic Euler
             and velocity Verlet, 2√2 for RK4; and `2 m / (c + k_f + 2 Σ kd)`
-            with damping, wind and dampers. The error message gives the
+            with damping, wind and dampers. `implicit_euler` is stable at
+            any step and takes up to 0.1 s. The error message gives the
             bound.
           exclusiveMinimum: 0
           default: 1.0e-5
+        cg_tolerance:
+          type: number
+          description: |
+            `implicit_euler` only: the conjugate gradient solve of a step
+            stops once `|r|_P <= cg_tolerance |b|_P` (residual and right-hand
+            side in the Jacobi preconditioner's norm). Above 0, below 1.
+          exclusiveMinimum: 0
+          exclusiveMaximum: 1
+          default: 1.0e-6
+        cg_max_iterations:
+          type: integer
+          description: "`implicit_euler` only: most conjugate gradient iterations per step (the step then takes the solution so far)."
+          minimum: 1
+          maximum: 100000
+          default: 1000
 
     Method:
       type: string
       description: |
         The integrator. `beeman`: Beeman's predictor-corrector as the course
         report gives it (third order). `symplectic_euler`, `velocity_verlet`,
-        `rk4`: the classic schemes.
-      enum: [beeman, symplectic_euler, velocity_verlet, rk4]
+        `rk4`: the classic schemes. `implicit_euler`: linearised backward
+        Euler after Baraff & Witkin (1998), one conjugate gradient solve per
+        step, first order and stable at large steps (see `cg_tolerance`).
+      enum: [beeman, symplectic_euler, velocity_verlet, rk4, implicit_euler]
       default: beeman
 
     RunSpec:
@@ -1977,6 +2057,7 @@ components:
           energy_balance: 0.0
           mean_separation: 0.1003
           max_strain: 0.0121
+          cg_iterations: 0
           force_internal: [0.0, 2150.2, 0.0]
           force_external: [0.0, -2181.1, 0.3]
           force_net: [0.0, -30.9, 0.3]
@@ -2053,6 +2134,7 @@ components:
           energy_balance: 0
           mean_separation: 0.1
           max_strain: 0
+          cg_iterations: 0
           force_internal: [0.0, 0.0, 0.0]
           force_external: [0.0, -9.8, 0.0]
           force_net: [0.0, -9.8, 0.0]
@@ -2078,6 +2160,7 @@ components:
         - energy_balance
         - mean_separation
         - max_strain
+        - cg_iterations
         - force_internal
         - force_external
         - force_net
@@ -2121,6 +2204,10 @@ components:
         max_strain:
           type: number
           description: Largest `l / L0 - 1` over all springs (dimensionless).
+        cg_iterations:
+          type: integer
+          description: Conjugate gradient iterations of the last step (`implicit_euler`; 0 for the explicit methods).
+          minimum: 0
         force_internal:
           allOf:
             - $ref: '#/components/schemas/Vec3'
@@ -2141,6 +2228,74 @@ components:
           allOf:
             - $ref: '#/components/schemas/Vec3'
           description: Fluid velocity now, m/s (moves with the gusts).
+
+    EquilibriumRequest:
+      type: object
+      required: [spec]
+      additionalProperties: false
+      properties:
+        spec:
+          $ref: '#/components/schemas/ClothSpec'
+        tolerance:
+          type: number
+          description: Largest net force left on a free particle, N. Default 1e-9 of one particle's weight (1e-9 N without gravity).
+          exclusiveMinimum: 0
+        max_iterations:
+          type: integer
+          description: Most Newton iterations.
+          minimum: 1
+          maximum: 100000
+          default: 500
+
+    EquilibriumReport:
+      type: object
+      description: What `equilibrium.json` holds, and the shape.
+      required: [spec, converged, iterations, cg_iterations, residual, tolerance, energy, mean_separation, max_strain, particles, pinned, wall_time, xyz]
+      properties:
+        spec:
+          $ref: '#/components/schemas/ClothSpec'
+        converged:
+          type: boolean
+          description: The largest net force on a free particle is within `tolerance`.
+        iterations:
+          type: integer
+          description: Newton iterations.
+        cg_iterations:
+          type: integer
+          description: Conjugate gradient iterations over all Newton iterations.
+        residual:
+          type: number
+          description: Largest net force on a free particle, N.
+        tolerance:
+          type: number
+          description: The tolerance the solve was held to, N.
+        energy:
+          type: object
+          description: Energies of the shape, J.
+          required: [elastic, elastic_structural, elastic_shear, elastic_bend, gravitational, total]
+          properties:
+            elastic: { type: number, description: "All springs: `Σ K (l - L0)² / 2`." }
+            elastic_structural: { type: number }
+            elastic_shear: { type: number }
+            elastic_bend: { type: number }
+            gravitational: { type: number, description: "`-Σ m g · (x - x0)` over the free particles, zero in the initial shape." }
+            total: { type: number, description: elastic + gravitational, the energy minimised. }
+        mean_separation:
+          type: number
+          description: Mean length of the structural springs, m.
+        max_strain:
+          type: number
+          description: Largest `l / L0 - 1` over all springs.
+        particles:
+          type: integer
+        pinned:
+          type: integer
+        wall_time:
+          type: number
+          description: Seconds the solve took.
+        xyz:
+          type: string
+          description: The shape as one extended XYZ frame (as `equilibrium.xyz`; velocities zero).
 
     CreateStudyRequest:
       type: object

@@ -195,3 +195,27 @@ fn every_example_spec_validates() {
     }
     assert!(n >= 5, "found {n} example specs");
 }
+
+#[test]
+fn equilibrium_writes_the_rest_shape_and_its_energies_and_refuses_bad_options_by_name() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = write_spec(dir.path(), &base());
+    let out = dir.path().join("eq");
+    let (spec, out_s) = (
+        spec.to_str().unwrap_or_default(),
+        out.to_str().unwrap_or_default(),
+    );
+    let o = telar(&["equilibrium", spec, "--out", out_s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(out.join("equilibrium.json")).expect("json"))
+            .expect("json");
+    assert_eq!(report["converged"], true);
+    assert_eq!(report["particles"], 30);
+    assert!(report["energy"]["total"].as_f64().expect("total") < 0.0);
+    let xyz = std::fs::read_to_string(out.join("equilibrium.xyz")).expect("xyz");
+    assert_eq!(xyz.lines().count(), 32, "one frame of 30 particles");
+    let o = telar(&["equilibrium", spec, "--out", out_s, "--tolerance", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--tolerance"));
+}

@@ -7,12 +7,13 @@
 //! Every case is checked and the mismatches are reported together at the
 //! end, so that one run shows every wrong answer.
 
+mod common;
+
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
 use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
-use telar::server::{AppState, ServerConfig, app};
 use telar::session::Limits;
 use tokio_tungstenite::tungstenite::{self, Message};
 
@@ -83,31 +84,20 @@ struct Probe {
     cases: Vec<String>,
     failures: Vec<String>,
     server_errors: Vec<String>,
-    _data: tempfile::TempDir,
-    _shutdown: tokio::sync::watch::Sender<bool>,
+    _server: common::InProcess,
 }
 
 impl Probe {
     async fn start() -> Self {
-        let data = tempfile::tempdir().expect("tempdir");
-        let config = ServerConfig {
-            addr: "127.0.0.1:0".parse().expect("addr"),
-            data_dir: data.path().to_path_buf(),
-            limits: Limits {
-                max_sessions: MAX_SESSIONS,
-                max_body_bytes: MAX_BODY,
-                max_particles_per_session: MAX_PARTICLES,
-                max_clients_per_session: MAX_CLIENTS,
-                ..Limits::default()
-            },
-            allowed_origins: Vec::new(),
-        };
-        let (state, shutdown) = AppState::new(&config);
-        let listener = tokio::net::TcpListener::bind(config.addr)
-            .await
-            .expect("bind");
-        let addr = listener.local_addr().expect("local addr");
-        tokio::spawn(async move { axum::serve(listener, app(state)).await });
+        let server = common::serve_in_process(Limits {
+            max_sessions: MAX_SESSIONS,
+            max_body_bytes: MAX_BODY,
+            max_particles_per_session: MAX_PARTICLES,
+            max_clients_per_session: MAX_CLIENTS,
+            ..Limits::default()
+        })
+        .await;
+        let addr = server.addr;
         Self {
             addr,
             base: format!("http://{addr}"),
@@ -119,8 +109,7 @@ impl Probe {
             cases: Vec::new(),
             failures: Vec::new(),
             server_errors: Vec::new(),
-            _data: data,
-            _shutdown: shutdown,
+            _server: server,
         }
     }
 

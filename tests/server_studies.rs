@@ -11,7 +11,6 @@ use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 use telar::cloth::ClothSpec;
-use telar::server::{AppState, ServerConfig, app};
 use telar::session::Limits;
 
 struct Server {
@@ -20,25 +19,17 @@ struct Server {
 }
 
 async fn start() -> Server {
-    let data = tempfile::tempdir().expect("tempdir");
-    let config = ServerConfig {
-        addr: "127.0.0.1:0".parse().expect("addr"),
-        data_dir: data.path().to_path_buf(),
-        limits: Limits {
-            max_studies_running: 1,
-            study_threads: 2,
-            ..Limits::default()
-        },
-        allowed_origins: Vec::new(),
-    };
-    let (state, shutdown) = AppState::new(&config);
-    std::mem::forget(shutdown);
-    let listener = tokio::net::TcpListener::bind(config.addr)
-        .await
-        .expect("bind");
-    let addr = listener.local_addr().expect("addr");
-    tokio::spawn(async move { axum::serve(listener, app(state)).await });
-    Server { addr, data }
+    let server = common::serve_in_process(Limits {
+        max_studies_running: 1,
+        study_threads: 2,
+        ..Limits::default()
+    })
+    .await;
+    std::mem::forget(server.shutdown);
+    Server {
+        addr: server.addr,
+        data: server.data,
+    }
 }
 
 /// A study spec that runs far longer than the test (for the limit and

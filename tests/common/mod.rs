@@ -69,3 +69,34 @@ pub fn spawn_server(data: &std::path::Path) -> (std::process::Child, String) {
         .expect("the server says where it listens");
     (child, addr)
 }
+
+/// A server on a free loopback port in this process, with its data folder
+/// and the sender that shuts it down (dropping it does too).
+pub struct InProcess {
+    pub addr: std::net::SocketAddr,
+    pub data: tempfile::TempDir,
+    pub shutdown: tokio::sync::watch::Sender<bool>,
+}
+
+/// Start the app with `limits` on 127.0.0.1:0 (inside a tokio runtime).
+pub async fn serve_in_process(limits: telar::session::Limits) -> InProcess {
+    use telar::server::{AppState, ServerConfig, app};
+    let data = tempfile::tempdir().expect("tempdir");
+    let config = ServerConfig {
+        addr: "127.0.0.1:0".parse().expect("addr"),
+        data_dir: data.path().to_path_buf(),
+        limits,
+        allowed_origins: Vec::new(),
+    };
+    let (state, shutdown) = AppState::new(&config);
+    let listener = tokio::net::TcpListener::bind(config.addr)
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("local addr");
+    tokio::spawn(async move { axum::serve(listener, app(state)).await });
+    InProcess {
+        addr,
+        data,
+        shutdown,
+    }
+}
