@@ -184,13 +184,14 @@ fn implicit_euler_and_the_rest_shape_solver_settle_where_beeman_does() {
     };
     let d_implicit = worst(&|q| implicit.state().x.get(q));
     let d_equilibrium = worst(&|q| eq.x.get(q));
-    // The requirement is 0.5% of the cloth's size. At t = 2 s the slowest
-    // mode has decayed to about 2e-6 of it (measured), so 1e-4 has margin.
+    // The requirement is 0.5% of the cloth's size; at t = 2 s the slowest
+    // mode has decayed to about 2e-6 of it (measured), so the test holds
+    // them to 1e-4, fifty times tighter, with margin.
     for (name, d) in [
         ("implicit Euler", d_implicit),
         ("equilibrium", d_equilibrium),
     ] {
-        assert!(d < 5e-3 && d < 1e-4, "{name}: {d:e} of the cloth's size");
+        assert!(d < 1e-4, "{name}: {d:e} of the cloth's size");
     }
     // The minimum of the energy is where the forces balance: Beeman's
     // settled state has (almost) the same energy, no lower.

@@ -112,13 +112,13 @@ pub fn check(p: &Params, opts: &EquilibriumOptions) -> Result<(), SpecError> {
             "a cloth with no pinned particle falls for ever under gravity and has no rest shape: pin at least one particle".to_string(),
         );
     }
-    if let Some(t) = opts.tolerance {
-        if !(t.is_finite() && t > 0.0) {
-            fail(
-                "tolerance",
-                format!("must be a finite number above 0, got {t}"),
-            );
-        }
+    if let Some(t) = opts.tolerance
+        && !(t.is_finite() && t > 0.0)
+    {
+        fail(
+            "tolerance",
+            format!("must be a finite number above 0, got {t}"),
+        );
     }
     if opts.max_iterations == 0 || opts.max_iterations > MAX_ITERATIONS {
         fail(
@@ -242,7 +242,8 @@ pub fn solve(p: &Params, opts: &EquilibriumOptions) -> Result<Equilibrium, SpecE
             let out = cg.solve(&op, &inv, &rhs, &mut step, eta, cg_cap);
             cg_iterations += u64::from(out.iterations);
             let slope: f64 = g.iter().zip(&step).map(|(a, b)| a.dot(b)).sum();
-            if out.indefinite || !(slope < 0.0) {
+            // A NaN slope is no descent either.
+            if out.indefinite || slope.is_nan() || slope >= 0.0 {
                 lambda *= 10.0;
                 continue;
             }

@@ -225,7 +225,7 @@ impl Cg {
         while !out.converged && out.iterations < max_iterations {
             op.apply(&self.p, &mut self.q);
             let pq = dot(&self.p, &self.q);
-            if !(pq > 0.0) {
+            if pq.is_nan() || pq <= 0.0 {
                 out.indefinite = true;
                 break;
             }
