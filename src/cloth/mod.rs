@@ -3,8 +3,10 @@
 //! `spec` (what a user writes) -> `params` (checked) -> `mesh` (structure)
 //! -> `sim` (state + `forces` + `integrators`) -> `observe` (what is measured).
 
+pub mod equilibrium;
 pub mod forces;
 pub mod integrators;
+pub mod linsolve;
 pub mod mesh;
 pub mod observe;
 pub mod par;
