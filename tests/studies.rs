@@ -167,6 +167,59 @@ fn the_cli_runs_a_study_by_name() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no-such-study"));
 }
 
+/// `--method` and `--dt` set every run's integrator: the forces study with
+/// implicit Euler at a step Beeman could not take reaches the same
+/// findings, and an unknown method is refused by name.
+#[test]
+fn the_cli_runs_a_study_with_another_integrator() {
+    let dir = tempfile::tempdir().expect("test data");
+    let out = Command::new(env!("CARGO_BIN_EXE_telar"))
+        .args([
+            "study",
+            "forces-over-time",
+            "--quick",
+            "--quiet",
+            "--method",
+            "implicit_euler",
+            "--dt",
+            "1e-2",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .expect("test data");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(!stdout.contains("[does not hold]"), "{stdout}");
+    let study: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("forces-over-time/study.json"))
+            .expect("study.json"),
+    )
+    .expect("JSON");
+    assert_eq!(study["base"]["integrator"]["method"], "implicit_euler");
+    assert_eq!(study["base"]["integrator"]["dt"], 1e-2);
+    let bad = Command::new(env!("CARGO_BIN_EXE_telar"))
+        .args([
+            "study",
+            "forces-over-time",
+            "--quick",
+            "--method",
+            "leapfrog",
+        ])
+        .output()
+        .expect("test data");
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("--method") && err.contains("leapfrog"),
+        "{err}"
+    );
+}
+
 #[test]
 fn a_user_sweep_from_a_file_runs_and_is_deterministic() {
     let dir = tempfile::tempdir().expect("test data");

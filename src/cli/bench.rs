@@ -18,13 +18,10 @@ pub fn bench(
 ) -> ExitCode {
     let mut chosen = Vec::new();
     for name in methods {
-        match Method::ALL.iter().find(|m| m.name() == name) {
-            Some(&m) => chosen.push(m),
-            None => {
-                eprintln!(
-                    "error: --methods: unknown integrator {name:?}; expected one of {}",
-                    Method::ALL.map(|m| m.name()).join(", ")
-                );
+        match Method::from_name(name) {
+            Ok(m) => chosen.push(m),
+            Err(e) => {
+                eprintln!("error: --methods: {e}");
                 return ExitCode::from(2);
             }
         }

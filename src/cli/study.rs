@@ -8,6 +8,7 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use super::run::EXIT_BAD_SPEC;
+use crate::cloth::spec::Method;
 use crate::study::{self, BUILTINS, Progress, Scale, Source};
 
 /// Arguments of `telar study`.
@@ -30,6 +31,10 @@ pub struct StudyArgs {
     /// at ten times the cost: see the README).
     #[arg(long)]
     pub dt: Option<f64>,
+    /// Integrator for every run, in place of the study's own (for example
+    /// implicit_euler, with a --dt it allows such as 1e-2).
+    #[arg(long)]
+    pub method: Option<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -68,14 +73,26 @@ pub fn study(args: StudyArgs) -> ExitCode {
             return ExitCode::from(EXIT_BAD_SPEC);
         }
     };
-    let source = match (source, args.dt) {
-        (s, None) => s,
-        (s, Some(dt)) => {
+    let method = match args.method.as_deref().map(Method::from_name).transpose() {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: --method: {e}");
+            return ExitCode::from(EXIT_BAD_SPEC);
+        }
+    };
+    let source = match (source, args.dt, method) {
+        (s, None, None) => s,
+        (s, dt, method) => {
             let mut spec = match s {
                 Source::Builtin(b, scale) => (b.spec)(scale),
                 Source::Tuned(_, spec) | Source::Spec(spec) => spec,
             };
-            spec.base.integrator.dt = dt;
+            if let Some(dt) = dt {
+                spec.base.integrator.dt = dt;
+            }
+            if let Some(m) = method {
+                spec.base.integrator.method = m;
+            }
             match study::builtin(&args.study) {
                 Some(b) => Source::Tuned(b, spec),
                 None => Source::Spec(spec),
@@ -99,6 +116,10 @@ pub fn study(args: StudyArgs) -> ExitCode {
         args.study,
         if args.quick { " --quick" } else { "" },
         args.dt.map_or(String::new(), |dt| format!(" --dt {dt}"))
+            + &args
+                .method
+                .as_deref()
+                .map_or(String::new(), |m| format!(" --method {m}"))
     );
     let progress = Progress::default();
     let show = !args.quiet && std::io::stderr().is_terminal();

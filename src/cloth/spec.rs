@@ -215,6 +215,20 @@ impl Method {
         Method::ImplicitEuler,
     ];
 
+    /// The method a spec names, or an error that lists the names.
+    pub fn from_name(name: &str) -> Result<Method, String> {
+        Method::ALL
+            .iter()
+            .copied()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| {
+                format!(
+                    "unknown integrator {name:?}; expected one of {}",
+                    Method::ALL.map(|m| m.name()).join(", ")
+                )
+            })
+    }
+
     /// The name used in specs.
     pub fn name(self) -> &'static str {
         match self {
