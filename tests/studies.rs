@@ -139,12 +139,13 @@ fn at_first_only_gravity_acts_and_the_cloth_passes_its_equilibrium_twice() {
     assert!(f.holds, "{}", f.measured);
 }
 
-#[test]
-fn the_cli_runs_a_study_by_name() {
-    let dir = tempfile::tempdir().expect("test data");
+/// `telar study ARGS --quiet --out DIR`, which must succeed; its stdout.
+fn cli_study(args: &[&str], dir: &Path) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_telar"))
-        .args(["study", "forces-over-time", "--quick", "--quiet", "--out"])
-        .arg(dir.path())
+        .arg("study")
+        .args(args)
+        .args(["--quiet", "--out"])
+        .arg(dir)
         .output()
         .expect("test data");
     assert!(
@@ -152,7 +153,13 @@ fn the_cli_runs_a_study_by_name() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn the_cli_runs_a_study_by_name() {
+    let dir = tempfile::tempdir().expect("test data");
+    let stdout = cli_study(&["forces-over-time", "--quick"], dir.path());
     assert!(
         stdout.contains("[holds] At first the only force acting is gravity."),
         "{stdout}"
@@ -173,27 +180,17 @@ fn the_cli_runs_a_study_by_name() {
 #[test]
 fn the_cli_runs_a_study_with_another_integrator() {
     let dir = tempfile::tempdir().expect("test data");
-    let out = Command::new(env!("CARGO_BIN_EXE_telar"))
-        .args([
-            "study",
+    let stdout = cli_study(
+        &[
             "forces-over-time",
             "--quick",
-            "--quiet",
             "--method",
             "implicit_euler",
             "--dt",
             "1e-2",
-            "--out",
-        ])
-        .arg(dir.path())
-        .output()
-        .expect("test data");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
+        dir.path(),
     );
-    let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(!stdout.contains("[does not hold]"), "{stdout}");
     let study: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("forces-over-time/study.json"))
