@@ -6,7 +6,7 @@
 mod common;
 
 use std::net::SocketAddr;
-use std::process::Command;
+
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
@@ -321,23 +321,7 @@ async fn shutdown_cancels_a_running_study() {
         assert!(start.elapsed() < Duration::from_secs(30), "it advances");
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let sent = Instant::now();
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .expect("kill");
-    assert!(status.success());
-    let exit = loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            break s;
-        }
-        assert!(
-            sent.elapsed() < Duration::from_secs(5),
-            "exited within 5 s of SIGTERM"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    assert_eq!(exit.code(), Some(0), "{exit:?}");
+    common::sigterm_exits_zero_within(&mut child, Duration::from_secs(5));
     let dir = data.path().join("studies").join(&id);
     assert!(!dir.join("summary.json").exists());
 }

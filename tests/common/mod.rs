@@ -100,3 +100,22 @@ pub async fn serve_in_process(limits: telar::session::Limits) -> InProcess {
         shutdown,
     }
 }
+
+/// Send SIGTERM to `child` and assert that it exits with code 0 within
+/// `limit`.
+pub fn sigterm_exits_zero_within(child: &mut std::process::Child, limit: std::time::Duration) {
+    let sent = std::time::Instant::now();
+    let status = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success());
+    let exit = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        assert!(sent.elapsed() < limit, "exited within {limit:?} of SIGTERM");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert_eq!(exit.code(), Some(0), "{exit:?}");
+}
