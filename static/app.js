@@ -117,10 +117,16 @@ function fillPresets() {
   }
   const show = () => {
     const p = PRESETS.find((q) => q.id === sel.value);
-    $("spec").value = JSON.stringify(p.spec, null, 2);
+    const spec = structuredClone(p.spec);
+    // Implicit Euler (Baraff & Witkin) is stable at any step the server
+    // allows for it; 10 ms is 10 to 20 times the presets' explicit steps,
+    // and its own damping, first order in dt, makes motion die out sooner.
+    if ($("integrator").value === "implicit_euler") spec.integrator = { method: "implicit_euler", dt: 0.01 };
+    $("spec").value = JSON.stringify(spec, null, 2);
     clearFieldErrors();
   };
   sel.addEventListener("change", show);
+  $("integrator").addEventListener("change", show);
   show();
 }
 

@@ -212,6 +212,24 @@ test("viewer: every preset is accepted and drawn", async () => {
     assert.equal(s.status, "running", `preset ${p.id}: ${s.status} ${s.reason}`);
     await page.locator("#gl").screenshot({ path: join(shots, `preset-${p.id}.png`) });
   }
+  // The integrator menu: implicit Euler at 10 ms, a step the explicit
+  // presets could not take, runs and streams.
+  await page.selectOption("#preset", "two-corners");
+  await page.selectOption("#integrator", "implicit_euler");
+  assert.match(await page.inputValue("#spec"), /"method": "implicit_euler"/);
+  await page.click("#create");
+  await page.waitForFunction((old) => window.telar.sessionId !== old && window.telar.framesDrawn > 3, previous, { timeout: 15000 });
+  const id = await page.evaluate(() => window.telar.sessionId);
+  await fetch(`${base}/api/v1/sessions/${previous}`, { method: "DELETE" });
+  previous = id;
+  const integrator = await page.evaluate(() => window.telar.hello.spec.integrator);
+  assert.equal(integrator.method, "implicit_euler");
+  assert.equal(integrator.dt, 0.01);
+  const before = (await rest(`/api/v1/sessions/${id}`)).step;
+  await page.waitForTimeout(700);
+  const s = await rest(`/api/v1/sessions/${id}`);
+  assert.equal(s.status, "running", `implicit Euler: ${s.status} ${s.reason}`);
+  assert.ok(s.step > before, `implicit Euler steps: ${before} -> ${s.step}`);
   await page.close();
   if (previous) await fetch(`${base}/api/v1/sessions/${previous}`, { method: "DELETE" });
   assert.deepEqual(problems, []);
