@@ -104,7 +104,8 @@ export class ClothView {
       this.fit();
       this.fitted = true;
     }
-    this.queue.push([pos && pos.slice(), strain && strain.slice()]);
+    // Views into the message's own buffer, which nothing reuses: no copy.
+    this.queue.push([pos, strain]);
   }
 
   // Frame the cloth: its bounding box, grown downwards for a horizontal
