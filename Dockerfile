@@ -7,6 +7,9 @@ WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY .cargo .cargo
 COPY src src
+# Embedded in the binary: the viewer and the plots' font.
+COPY static static
+COPY assets assets
 RUN cargo build --release --locked
 
 # Runtime: the binary and the API description, a non-root user, /data as a volume.
@@ -18,7 +21,8 @@ COPY --from=build /src/target/release/telar /usr/local/bin/telar
 COPY api /usr/share/telar/api
 ENV TELAR_ADDR=0.0.0.0:8080 \
     TELAR_DATA_DIR=/data
-USER telar
+# Numeric, so that Kubernetes can check runAsNonRoot against it.
+USER 10001:10001
 WORKDIR /data
 VOLUME ["/data"]
 EXPOSE 8080

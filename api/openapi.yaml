@@ -40,12 +40,14 @@ info:
 
     | status | code | when |
     |---|---|---|
+    | 307 | `elsewhere` | the id names another replica, which a peer answers to; `Location` is the same path and query there (see **Many replicas**) |
     | 400 | `malformed_json` | the body is not JSON (syntax error, empty, not UTF-8, text after the object) |
     | 400 | `bad_body` | the body could not be read |
     | 400 | `bad_path` | a path segment is not what it must be (`{i}` or `{j}` not an integer of 0 or more) |
     | 400 | `not_websocket` | the stream route was asked without a WebSocket upgrade |
     | 403 | `forbidden_origin` | a browser origin that may not open the stream |
     | 404 | `not_found` | no such session, study, file or route |
+    | 404 | `replica_gone` | the id names another replica that no peer answers to now: it stopped, and its sessions ended with it |
     | 409 | `session_ended` | a control operation sent to a session that has ended |
     | 409 | `not_ready` | `summary.json` asked for before the session has ended, or a study's file while it runs |
     | 413 | `body_too_large` | the body is over the server's limit (1 MiB by default) |
@@ -58,6 +60,21 @@ info:
     | 429 | `busy` | a session has too many control operations waiting (64) |
     | 503 | `unavailable` | a session did not answer a control operation within 10 s |
     | 503 | `shutting_down` | `/readyz`, or a new session or study, while the server shuts down |
+
+    **Many replicas.** A session or study lives in the memory of the
+    replica that created it. A replica started with `--replica NAME`
+    (`TELAR_REPLICA`) puts its name into every id (`NAME.s1`, `NAME.st1`);
+    a request under `/api/v1/sessions/{id}` or `/api/v1/studies/{id}` whose
+    id names another replica is answered before anything else: `307
+    elsewhere` with `Location` on that replica's advertised URL (307 keeps
+    the method and the body), or `404 replica_gone`. Replicas find each
+    other through `--peers` (`TELAR_PEERS`: base URLs, or `dns:HOST:PORT`
+    for every address of a headless Service) and
+    [`GET /api/v1/replica`](#/paths/~1api~1v1~1replica). A session view
+    gives its `replica` and, with `--advertise-url`, its absolute `url` and
+    `stream_url`, so that a client talks to the right replica from the
+    start. A server alone (no `--replica`) uses ids `s1`, `st1`. The design
+    is drawn in `docs/deploy.md`.
 
     **Bodies** are checked in this order: content type (415), size (413),
     JSON syntax (400), shape (422 `invalid_body`); only then the session
@@ -212,6 +229,24 @@ paths:
                 $ref: '#/components/schemas/Error'
               example:
                 error: { code: shutting_down, message: the server is shutting down }
+
+  /api/v1/replica:
+    get:
+      tags: [health]
+      operationId: getReplica
+      summary: This replica
+      description: |
+        The replica's name and advertised URL (both null for a server
+        alone), how many sessions and studies it holds, and whether it takes
+        new ones. Peers ask it to learn which replica answers to which name.
+      responses:
+        '200':
+          description: This replica.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ReplicaView'
+              example: { name: telar-6f9c4d7b8-x2x7q, url: 'http://10.42.0.17:8080', sessions: 3, studies: 0, ready: true }
 
   /metrics:
     get:
@@ -1963,10 +1998,33 @@ components:
           $ref: '#/components/schemas/Status'
       example: { op: wind, step: 48200, status: running }
 
+    ReplicaView:
+      type: object
+      description: One replica of the service.
+      required: [name, url, sessions, studies, ready]
+      properties:
+        name:
+          type: [string, 'null']
+          description: The replica's name, the prefix of its ids (`--replica`); null for a server alone.
+        url:
+          type: [string, 'null']
+          description: The replica's own base URL (`--advertise-url`), or null.
+        sessions:
+          type: integer
+          minimum: 0
+          description: Sessions it holds.
+        studies:
+          type: integer
+          minimum: 0
+          description: Studies it holds.
+        ready:
+          type: boolean
+          description: False once it has begun to shut down.
+
     SessionView:
       type: object
       description: 'A session as the API shows it: its settings, and its live state at the moment of the request.'
-      required: [id, mode, speed, fps, nx, ny, particles, clients, recording, stream, status, step, time, realtime_factor, steps_per_second, latest, reason, pinned]
+      required: [id, mode, speed, fps, nx, ny, particles, clients, recording, stream, replica, url, stream_url, status, step, time, realtime_factor, steps_per_second, latest, reason, pinned]
       properties:
         id:
           type: string
@@ -1999,6 +2057,15 @@ components:
           type: string
           description: Path of the session's WebSocket stream.
           example: /api/v1/sessions/s1/stream
+        replica:
+          type: [string, 'null']
+          description: The replica that holds the session (`--replica`); null for a server alone.
+        url:
+          type: [string, 'null']
+          description: The session's absolute URL on its replica, when the replica advertises its address (`--advertise-url`); else null.
+        stream_url:
+          type: [string, 'null']
+          description: The stream's absolute URL (`ws://` or `wss://`) on its replica, when the replica advertises its address; else null.
         status:
           $ref: '#/components/schemas/Status'
         step:
@@ -2039,6 +2106,9 @@ components:
         clients: 1
         recording: false
         stream: /api/v1/sessions/s1/stream
+        replica: null
+        url: null
+        stream_url: null
         status: running
         step: 48200
         time: 0.482

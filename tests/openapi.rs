@@ -12,7 +12,7 @@ const METHODS: [&str; 8] = [
     "get", "put", "post", "delete", "options", "head", "patch", "trace",
 ];
 /// Operations that answer no error of their own (health and metrics).
-const NO_ERROR_SHAPE: [&str; 4] = ["/", "/healthz", "/readyz", "/metrics"];
+const NO_ERROR_SHAPE: [&str; 5] = ["/", "/healthz", "/readyz", "/metrics", "/api/v1/replica"];
 
 fn document() -> Value {
     let text = std::fs::read_to_string(SPEC).unwrap_or_else(|e| panic!("cannot read {SPEC}: {e}"));

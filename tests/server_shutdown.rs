@@ -39,14 +39,7 @@ async fn sigterm_ends_a_recording_session_whole_and_exits_zero_within_five_secon
     // Let it record a few frames.
     let start = Instant::now();
     loop {
-        let info: Value = client
-            .get(format!("{base}/api/v1/sessions/{id}"))
-            .send()
-            .await
-            .expect("get")
-            .json()
-            .await
-            .expect("json");
+        let info: Value = common::get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
         if info["step"].as_u64().unwrap_or(0) >= 3000 {
             break;
         }

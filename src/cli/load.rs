@@ -112,6 +112,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
             ..Limits::default()
         },
         allowed_origins: Vec::new(),
+        replica: Default::default(),
     };
     let (state, _shutdown) = AppState::new(&config);
     let registry = Arc::clone(&state.registry);

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use clap::Args;
 
-use crate::server::{ServerConfig, serve as run_server};
+use crate::server::{ReplicaConfig, ServerConfig, serve as run_server};
 use crate::session::Limits;
 
 /// Settings of `telar serve`; each also reads an environment variable.
@@ -58,6 +58,20 @@ pub struct ServeArgs {
     /// without an Origin header are always allowed.
     #[arg(long, env = "TELAR_ALLOW_ORIGINS", value_delimiter = ',')]
     pub allow_origin: Vec<String>,
+    /// This replica's name, put into every session and study id
+    /// (`NAME.s1`); in Kubernetes, the pod's name. Unset: a server alone.
+    #[arg(long, env = "TELAR_REPLICA")]
+    pub replica: Option<String>,
+    /// This replica's own base URL as clients reach it
+    /// (`http://10.1.2.3:8080`), for the sessions' absolute URLs and for
+    /// its peers.
+    #[arg(long, env = "TELAR_ADVERTISE_URL")]
+    pub advertise_url: Option<String>,
+    /// The other replicas (comma-separated base URLs, or `dns:HOST:PORT` for
+    /// every address of a headless Service), asked when a request names a
+    /// session that lives elsewhere.
+    #[arg(long, env = "TELAR_PEERS", value_delimiter = ',')]
+    pub peers: Vec<String>,
 }
 
 pub fn serve(a: ServeArgs) -> ExitCode {
@@ -79,6 +93,15 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             ..Limits::default()
         },
         allowed_origins: a.allow_origin,
+        replica: ReplicaConfig {
+            name: a.replica,
+            advertise_url: a.advertise_url.map(|u| u.trim_end_matches('/').to_string()),
+            peers: a.peers,
+        },
     };
+    if let Err(e) = config.replica.validate() {
+        eprintln!("telar serve: {e}");
+        return ExitCode::from(2);
+    }
     super::block_on(run_server(config))
 }

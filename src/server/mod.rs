@@ -5,6 +5,7 @@
 mod assets;
 mod error;
 mod json;
+pub mod replica;
 mod routes;
 pub mod studies;
 mod ws;
@@ -19,6 +20,7 @@ use axum::extract::DefaultBodyLimit;
 use tokio::sync::watch;
 
 pub use error::ApiError;
+pub use replica::ReplicaConfig;
 
 use crate::session::{Limits, Registry};
 use studies::StudyRegistry;
@@ -32,6 +34,8 @@ pub struct ServerConfig {
     /// Origins allowed on the WebSocket upgrade besides the server's own
     /// (`scheme://host[:port]`, or `*` for any).
     pub allowed_origins: Vec<String>,
+    /// This replica's name and address, and where its peers are.
+    pub replica: ReplicaConfig,
 }
 
 /// What every handler can reach.
@@ -41,6 +45,9 @@ pub struct AppState {
     /// Studies started over REST.
     pub studies: Arc<StudyRegistry>,
     pub allowed_origins: Arc<Vec<String>>,
+    pub replica: Arc<ReplicaConfig>,
+    /// The peers' names and URLs (for requests that belong elsewhere).
+    pub peers: Arc<replica::Peers>,
     /// Turns true when the server begins to shut down.
     pub shutdown: watch::Receiver<bool>,
 }
@@ -51,9 +58,19 @@ impl AppState {
     pub fn new(config: &ServerConfig) -> (Self, watch::Sender<bool>) {
         let (tx, rx) = watch::channel(false);
         let state = Self {
-            registry: Arc::new(Registry::new(config.limits.clone(), &config.data_dir)),
-            studies: Arc::new(StudyRegistry::new(&config.limits, &config.data_dir)),
+            registry: Arc::new(Registry::new(
+                config.limits.clone(),
+                &config.data_dir,
+                &config.replica.id_prefix(),
+            )),
+            studies: Arc::new(StudyRegistry::new(
+                &config.limits,
+                &config.data_dir,
+                &config.replica.id_prefix(),
+            )),
             allowed_origins: Arc::new(config.allowed_origins.clone()),
+            replica: Arc::new(config.replica.clone()),
+            peers: Arc::new(replica::Peers::default()),
             shutdown: rx,
         };
         (state, tx)
@@ -64,6 +81,10 @@ impl AppState {
 pub fn app(state: AppState) -> Router {
     let limit = state.registry.limits.max_body_bytes;
     routes::router()
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            replica::route_to_owner,
+        ))
         .layer(DefaultBodyLimit::max(limit))
         .layer(axum::Extension(json::BodyLimit(limit)))
         .with_state(state)

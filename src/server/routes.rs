@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::json::ApiJson;
+use super::replica::ReplicaView;
 use super::{ApiError, AppState, studies, ws};
 use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
 
@@ -27,6 +28,7 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
         ("get", "/healthz", get(healthz)),
         ("get", "/readyz", get(readyz)),
         ("get", "/metrics", get(metrics)),
+        ("get", "/api/v1/replica", get(replica)),
         ("get", "/api/v1/sessions", get(list_sessions)),
         ("post", "/api/v1/sessions", post(create_session)),
         ("get", "/api/v1/sessions/{id}", get(get_session)),
@@ -99,12 +101,29 @@ pub struct SessionView {
     pub particles: usize,
     pub clients: usize,
     pub recording: bool,
+    /// The stream's path on this replica.
     pub stream: String,
+    /// The replica that holds the session (null for a server alone).
+    pub replica: Option<String>,
+    /// The session's absolute URL on its replica, when the replica
+    /// advertises its address.
+    pub url: Option<String>,
+    /// The stream's absolute URL (`ws://` or `wss://`) on its replica, when
+    /// the replica advertises its address.
+    pub stream_url: Option<String>,
     #[serde(flatten)]
     pub live: Live,
 }
 
-fn view(s: &Session) -> SessionView {
+fn view(state: &AppState, s: &Session) -> SessionView {
+    let path = format!("/api/v1/sessions/{}", s.id);
+    let base = state.replica.advertise_url.as_deref();
+    let ws_base = base.map(|b| {
+        b.strip_prefix("https://").map_or_else(
+            || format!("ws://{}", b.trim_start_matches("http://")),
+            |rest| format!("wss://{rest}"),
+        )
+    });
     SessionView {
         id: s.id.clone(),
         mode: s.mode,
@@ -115,7 +134,10 @@ fn view(s: &Session) -> SessionView {
         particles: s.particles(),
         clients: s.clients.load(Ordering::Relaxed),
         recording: s.recording.is_some(),
-        stream: format!("/api/v1/sessions/{}/stream", s.id),
+        stream: format!("{path}/stream"),
+        replica: state.replica.name.clone(),
+        url: base.map(|b| format!("{b}{path}")),
+        stream_url: ws_base.map(|b| format!("{b}{path}/stream")),
         live: s.live(),
     }
 }
@@ -135,6 +157,17 @@ async fn readyz(State(state): State<AppState>) -> Response {
     } else {
         Json(json!({ "status": "ready" })).into_response()
     }
+}
+
+/// This replica's name, address and load, for its peers and for clients.
+async fn replica(State(state): State<AppState>) -> Json<ReplicaView> {
+    Json(ReplicaView {
+        name: state.replica.name.clone(),
+        url: state.replica.advertise_url.clone(),
+        sessions: state.registry.list().len(),
+        studies: state.studies.list().len(),
+        ready: !state.registry.is_shutting_down(),
+    })
 }
 
 async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
@@ -209,7 +242,12 @@ async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
 }
 
 async fn list_sessions(State(state): State<AppState>) -> Json<Value> {
-    let v: Vec<SessionView> = state.registry.list().iter().map(|s| view(s)).collect();
+    let v: Vec<SessionView> = state
+        .registry
+        .list()
+        .iter()
+        .map(|s| view(&state, s))
+        .collect();
     Json(json!({ "sessions": v }))
 }
 
@@ -219,7 +257,7 @@ async fn create_session(
 ) -> Result<(StatusCode, Json<SessionView>), ApiError> {
     let registry = Arc::clone(&state.registry);
     let s = blocking(move || registry.create(req)).await??;
-    Ok((StatusCode::CREATED, Json(view(&s))))
+    Ok((StatusCode::CREATED, Json(view(&state, &s))))
 }
 
 /// Run blocking work (spawning threads, creating folders) off the async
@@ -241,7 +279,7 @@ async fn get_session(
     Path(id): Path<String>,
 ) -> Result<Json<SessionView>, ApiError> {
     let s = session(&state, &id)?;
-    Ok(Json(view(&s)))
+    Ok(Json(view(&state, &s)))
 }
 
 async fn delete_session(

@@ -154,11 +154,14 @@ pub struct StudyRegistry {
     /// `<data_dir>/studies`.
     pub dir: PathBuf,
     next_id: AtomicU64,
+    /// Put before every id: this replica's name and a dot, or nothing.
+    id_prefix: String,
     shutting_down: AtomicBool,
 }
 
 impl StudyRegistry {
-    pub fn new(limits: &Limits, data_dir: &std::path::Path) -> Self {
+    /// A registry whose ids are `{id_prefix}st1`, `{id_prefix}st2`, ...
+    pub fn new(limits: &Limits, data_dir: &std::path::Path, id_prefix: &str) -> Self {
         let threads = if limits.study_threads == 0 {
             std::thread::available_parallelism().map_or(1, |n| n.get())
         } else {
@@ -173,6 +176,7 @@ impl StudyRegistry {
             threads,
             dir: data_dir.join("studies"),
             next_id: AtomicU64::new(1),
+            id_prefix: id_prefix.to_string(),
             shutting_down: AtomicBool::new(false),
         }
     }
@@ -192,7 +196,11 @@ impl StudyRegistry {
         if self.shutting_down.load(Ordering::Acquire) {
             return Err(shutting_down());
         }
-        let id = format!("st{}", self.next_id.fetch_add(1, Ordering::Relaxed));
+        let id = format!(
+            "{}st{}",
+            self.id_prefix,
+            self.next_id.fetch_add(1, Ordering::Relaxed)
+        );
         let dir = self.dir.join(&id);
         let dropped;
         let study = {

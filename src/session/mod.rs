@@ -334,17 +334,21 @@ pub struct Registry {
     pub limits: Limits,
     pub data_dir: PathBuf,
     next_id: AtomicU64,
+    /// Put before every id: this replica's name and a dot, or nothing.
+    id_prefix: String,
     pub counters: Counters,
     shutting_down: AtomicBool,
 }
 
 impl Registry {
-    pub fn new(limits: Limits, data_dir: &Path) -> Self {
+    /// A registry whose ids are `{id_prefix}s1`, `{id_prefix}s2`, ...
+    pub fn new(limits: Limits, data_dir: &Path, id_prefix: &str) -> Self {
         Self {
             sessions: Mutex::new(HashMap::new()),
             limits,
             data_dir: data_dir.to_path_buf(),
             next_id: AtomicU64::new(1),
+            id_prefix: id_prefix.to_string(),
             counters: Counters::default(),
             shutting_down: AtomicBool::new(false),
         }
@@ -395,7 +399,11 @@ impl Registry {
                 ),
             ));
         }
-        let id = format!("s{}", self.next_id.fetch_add(1, Ordering::Relaxed));
+        let id = format!(
+            "{}s{}",
+            self.id_prefix,
+            self.next_id.fetch_add(1, Ordering::Relaxed)
+        );
         let recording = req.record.then(|| self.data_dir.join("sessions").join(&id));
         let mut sessions = lock(&self.sessions);
         if sessions.len() >= self.limits.max_sessions {
@@ -428,7 +436,8 @@ impl Registry {
     pub fn list(&self) -> Vec<Arc<Session>> {
         let mut v: Vec<Arc<Session>> = lock(&self.sessions).values().cloned().collect();
         v.sort_by_key(|s| {
-            s.id.trim_start_matches('s')
+            s.id[self.id_prefix.len()..]
+                .trim_start_matches('s')
                 .parse::<u64>()
                 .unwrap_or(u64::MAX)
         });

@@ -80,19 +80,29 @@ pub struct InProcess {
 
 /// Start the app with `limits` on 127.0.0.1:0 (inside a tokio runtime).
 pub async fn serve_in_process(limits: telar::session::Limits) -> InProcess {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("bind");
+    serve_on(listener, limits, Default::default())
+}
+
+/// Serve the app on a bound `listener`, as the replica `replica` says.
+pub fn serve_on(
+    listener: tokio::net::TcpListener,
+    limits: telar::session::Limits,
+    replica: telar::server::ReplicaConfig,
+) -> InProcess {
     use telar::server::{AppState, ServerConfig, app};
     let data = tempfile::tempdir().expect("tempdir");
+    let addr = listener.local_addr().expect("local addr");
     let config = ServerConfig {
-        addr: "127.0.0.1:0".parse().expect("addr"),
+        addr,
         data_dir: data.path().to_path_buf(),
         limits,
         allowed_origins: Vec::new(),
+        replica,
     };
     let (state, shutdown) = AppState::new(&config);
-    let listener = tokio::net::TcpListener::bind(config.addr)
-        .await
-        .expect("bind");
-    let addr = listener.local_addr().expect("local addr");
     tokio::spawn(async move { axum::serve(listener, app(state)).await });
     InProcess {
         addr,
@@ -118,4 +128,10 @@ pub fn sigterm_exits_zero_within(child: &mut std::process::Child, limit: std::ti
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     assert_eq!(exit.code(), Some(0), "{exit:?}");
+}
+
+/// GET `url` and read its JSON answer.
+pub async fn get_json(client: &reqwest::Client, url: String) -> serde_json::Value {
+    let r = client.get(url).send().await.expect("get");
+    r.json().await.expect("json")
 }

@@ -1,0 +1,12 @@
+# Voluntary disruptions (node drains, upgrades) take one replica at a time.
+apiVersion: policy/v1
+kind: PodDisruptionBudget
+metadata:
+  name: telar
+  labels:
+    app.kubernetes.io/name: telar
+spec:
+  maxUnavailable: 1
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: telar
