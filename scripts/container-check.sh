@@ -109,7 +109,9 @@ echo "image $IMAGE: $((size / 1000000)) MB, built in $(($(date +%s) - build_star
 
 step "run it on loopback with a read-only root filesystem"
 [ -n "$(podman image inspect "$IMAGE" --format '{{.Config.User}}')" ] || die "the image sets no USER"
-CID=$(podman run -d --read-only -p "127.0.0.1:$HOST_PORT:$CONTAINER_PORT" "$IMAGE")
+# (podman's complaint that there is no systemd to time the HEALTHCHECK goes to run.log)
+CID=$(podman run -d --read-only -p "127.0.0.1:$HOST_PORT:$CONTAINER_PORT" "$IMAGE" 2>"$WORK/run.log") \
+    || { cat "$WORK/run.log"; die "the container did not start"; }
 cleanup() { podman rm -f -t 0 "$CID" >/dev/null 2>&1 || true; }
 trap cleanup EXIT
 base=http://127.0.0.1:$HOST_PORT
