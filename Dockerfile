@@ -10,6 +10,8 @@ COPY src src
 # Embedded in the binary: the viewer and the plots' font.
 COPY static static
 COPY assets assets
+# Symbols stay (a panic's backtrace names its functions); line tables go: the image is 28 MB smaller.
+ENV CARGO_PROFILE_RELEASE_STRIP=debuginfo
 RUN cargo build --release --locked
 
 # Runtime: the binary and the API description, a non-root user, /data as a volume.
