@@ -1793,15 +1793,15 @@ components:
             `omega_max = sqrt(2 k_max / m)` (`k_max` the largest stiffness sum
             at a particle) and `limit` √3 for Beeman, 2 for symplectic Euler
             and velocity Verlet, 2√2 for RK4; and `2 m / (c + k_f + 2 Σ kd)`
-            with damping, wind and dampers. `implicit_euler` is stable at
-            any step and takes up to 0.1 s. The error message gives the
+            with damping, wind and dampers. `implicit_euler` and `bdf2` are
+            stable at any step and take up to 0.1 s. The error message gives the
             bound.
           exclusiveMinimum: 0
           default: 1.0e-5
         cg_tolerance:
           type: number
           description: |
-            `implicit_euler` only: the conjugate gradient solve of a step
+            `implicit_euler` and `bdf2` only: the conjugate gradient solve of a step
             stops once `|r|_P <= cg_tolerance |b|_P` (residual and right-hand
             side in the Jacobi preconditioner's norm). Above 0, below 1.
           exclusiveMinimum: 0
@@ -1809,7 +1809,7 @@ components:
           default: 1.0e-6
         cg_max_iterations:
           type: integer
-          description: "`implicit_euler` only: most conjugate gradient iterations per step (the step then takes the solution so far)."
+          description: "`implicit_euler` and `bdf2` only: most conjugate gradient iterations per step (the step then takes the solution so far)."
           minimum: 1
           maximum: 100000
           default: 1000
@@ -1822,7 +1822,10 @@ components:
         `rk4`: the classic schemes. `implicit_euler`: linearised backward
         Euler after Baraff & Witkin (1998), one conjugate gradient solve per
         step, first order and stable at large steps (see `cg_tolerance`).
-      enum: [beeman, symplectic_euler, velocity_verlet, rk4, implicit_euler]
+        `bdf2`: linearised BDF2 after Choi & Ko (2002), the same solve with
+        the coefficient 2/3 dt and the state one step back, second order and
+        stable at large steps, with far less numerical damping.
+      enum: [beeman, symplectic_euler, velocity_verlet, rk4, implicit_euler, bdf2]
       default: beeman
 
     RunSpec:
@@ -2206,7 +2209,7 @@ components:
           description: Largest `l / L0 - 1` over all springs (dimensionless).
         cg_iterations:
           type: integer
-          description: Conjugate gradient iterations of the last step (`implicit_euler`; 0 for the explicit methods).
+          description: Conjugate gradient iterations of the last step (`implicit_euler`, `bdf2`; 0 for the explicit methods).
           minimum: 0
         force_internal:
           allOf:

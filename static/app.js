@@ -118,10 +118,12 @@ function fillPresets() {
   const show = () => {
     const p = PRESETS.find((q) => q.id === sel.value);
     const spec = structuredClone(p.spec);
-    // Implicit Euler (Baraff & Witkin) is stable at any step the server
-    // allows for it; 10 ms is 10 to 20 times the presets' explicit steps,
-    // and its own damping, first order in dt, makes motion die out sooner.
-    if ($("integrator").value === "implicit_euler") spec.integrator = { method: "implicit_euler", dt: 0.01 };
+    // Implicit Euler (Baraff & Witkin) and BDF2 (Choi & Ko) are stable at
+    // any step the server allows for them; 10 ms is 10 to 20 times the
+    // presets' explicit steps. Implicit Euler's own damping, first order in
+    // dt, makes motion die out sooner; BDF2's is far smaller.
+    const method = $("integrator").value;
+    if (method === "implicit_euler" || method === "bdf2") spec.integrator = { method, dt: 0.01 };
     $("spec").value = JSON.stringify(spec, null, 2);
     clearFieldErrors();
   };

@@ -5,34 +5,11 @@
 
 mod common;
 
-use common::{blank, sim, with_method};
+use common::{blank, setups, sim, small_hanging, with_method};
 use nalgebra::Vector3;
 use telar::cloth::Params;
 use telar::cloth::equilibrium::{EquilibriumOptions, solve};
-use telar::cloth::spec::{ClothSpec, Method, Orientation, PinPreset};
-
-/// The report's set-ups (model.md section 7) at stiffness `k` on an
-/// `n x n` grid: two corners pinned with c = 0.99 (study 1), the top edge
-/// pinned with c = 0.5 and c = 1 (studies 2 and 3), three particles of the
-/// top edge pinned with c = 0.5 (study 4).
-fn setups(n: u32, k: f64) -> Vec<(&'static str, ClothSpec)> {
-    let base = |pins: PinPreset, c: f64| {
-        let mut s = blank(n, n, Orientation::Vertical);
-        s.springs.stiffness = k;
-        s.gravity = [0.0, -9.8, 0.0];
-        s.damping = c;
-        s.pins.preset = pins;
-        s
-    };
-    let mut three = base(PinPreset::None, 0.5);
-    three.pins.points = vec![[0, 0], [n / 2, 0], [n - 1, 0]];
-    vec![
-        ("two corners, c = 0.99", base(PinPreset::TopCorners, 0.99)),
-        ("top edge, c = 0.5", base(PinPreset::TopEdge, 0.5)),
-        ("top edge, c = 1", base(PinPreset::TopEdge, 1.0)),
-        ("three pins, c = 0.5", three),
-    ]
-}
+use telar::cloth::spec::{Method, Orientation, PinPreset};
 
 #[test]
 fn at_large_steps_it_never_diverges_and_with_damping_its_energy_never_rises() {
@@ -153,17 +130,6 @@ fn a_dragged_particle_follows_its_target() {
     // free cloth follows it.
     assert!(off < 0.05, "{off} m from the target");
     assert!(sim.state().x.get(0).y > 0.1, "the cloth follows");
-}
-
-/// A 6 x 6 cloth hanging from two corners, K = 10 000, with drag c = 10
-/// so that it settles within 2 s.
-fn small_hanging() -> ClothSpec {
-    let mut s = blank(6, 6, Orientation::Vertical);
-    s.springs.stiffness = 10_000.0;
-    s.gravity = [0.0, -9.8, 0.0];
-    s.damping = 10.0;
-    s.pins.preset = PinPreset::TopCorners;
-    s
 }
 
 #[test]

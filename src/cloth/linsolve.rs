@@ -1,8 +1,31 @@
 //! The cloth's sparse symmetric systems: spring Jacobian blocks, the
 //! operator they make with per-particle blocks, and a filtered
-//! preconditioned conjugate gradient solver. Shared by implicit Euler
-//! (`integrators::implicit_euler`) and the rest-shape solver
-//! (`equilibrium`).
+//! preconditioned conjugate gradient solver, and the linearised implicit
+//! step built on them. Shared by implicit Euler
+//! (`integrators::implicit_euler`), BDF2 (`integrators::bdf2`) and the
+//! rest-shape solver (`equilibrium`).
+//!
+//! # The linearised implicit step
+//!
+//! Both implicit integrators take a step of the form
+//!
+//! ```text
+//! v1 = v0 + dv,   x1 = x0 + s + g v1,   M v1 = M (v0 + w) + g f(x1, v1)
+//! ```
+//!
+//! with a coefficient `g` and shifts `s`, `w` from the method's history
+//! (backward Euler: `g = h`, `s = w = 0`; BDF2: `g = 2h/3`,
+//! `s = (x0 - x_-1) / 3`, `w = (v0 - v_-1) / 3`, see `integrators::bdf2`).
+//! With the force linearised about the current state,
+//! `f(x1, v1) ~ f0 + J_x (x1 - x0) + J_v dv` and `x1 - x0 = s + g v0 + g dv`:
+//!
+//! ```text
+//! (M - g J_v - g^2 J_x) dv = M w + g (f0 + J_x (s + g v0))
+//! ```
+//!
+//! [`LinearisedStep`] assembles this system for any `g` (the per-particle
+//! blocks `m I - g J_v` and the spring weights `g^2` and `g kd`), solves it
+//! and applies the update.
 //!
 //! # Spring Jacobian
 //!
@@ -44,7 +67,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::mesh::Springs;
+use super::forces::ForceModel;
+use super::mesh::{Springs, springs_of};
+use super::state::{Field3, State};
 
 /// A 3-vector per particle, flat index order.
 pub type V3 = Vector3<f64>;
@@ -245,6 +270,178 @@ impl Cg {
             }
         }
         out
+    }
+}
+
+/// The history terms of a linearised implicit step (see the module docs):
+/// `s` shifts the positions, `w` the velocities, per particle.
+#[derive(Debug, Clone, Copy)]
+pub struct Shifts<'a> {
+    pub s: &'a [V3],
+    pub w: &'a [V3],
+}
+
+/// One linearised implicit step, `(M - g J_v - g^2 J_x) dv = M w + g (f0 +
+/// J_x (s + g v0))` (module docs): the spring list, Jacobian blocks and
+/// solver buffers, reused from step to step.
+///
+/// Contributions to the Jacobians (the same for every `g`):
+///
+/// - springs, `J_x`: the blocks `K_s` with [`Hessian::Clamped`];
+/// - spring dampers, `J_v`: `-kd u u^T` per spring (their position
+///   derivative is left out, as Baraff & Witkin do);
+/// - linear drag, `J_v = -c I`;
+/// - viscous wind, `J_v = -k_f n n^T` at each particle, the normals taken
+///   at `x0` (their dependence on the positions is left out: it is not
+///   symmetric and small against the springs);
+/// - drag handles: `J_x = -k I`, `J_v = -c I`;
+/// - pins: the filter, `dv = 0` (and no shift) at a pinned particle.
+#[derive(Debug, Clone)]
+pub struct LinearisedStep {
+    tolerance: f64,
+    max_iterations: u32,
+    /// Built on the first step from the force model's stencil.
+    springs: Option<Springs>,
+    jac: SpringJacobian,
+    cg: Cg,
+    acc: Field3,
+    /// Positions and velocities at the start of the last step.
+    pub x: Vec<V3>,
+    pub v: Vec<V3>,
+    b: Vec<V3>,
+    y: Vec<V3>,
+    ky: Vec<V3>,
+    dv: Vec<V3>,
+    inv: Vec<V3>,
+    diag: Vec<Matrix3<f64>>,
+    handle_diag: Vec<Matrix3<f64>>,
+    /// Per particle: not pinned.
+    pub free: Vec<bool>,
+    iterations: u32,
+}
+
+impl LinearisedStep {
+    pub fn new(nx: usize, ny: usize, tolerance: f64, max_iterations: u32) -> Self {
+        let n = nx * ny;
+        Self {
+            tolerance,
+            max_iterations,
+            springs: None,
+            jac: SpringJacobian::default(),
+            cg: Cg::default(),
+            acc: Field3::zeros(nx, ny),
+            x: vec![V3::zeros(); n],
+            v: vec![V3::zeros(); n],
+            b: vec![V3::zeros(); n],
+            y: vec![V3::zeros(); n],
+            ky: vec![V3::zeros(); n],
+            dv: vec![V3::zeros(); n],
+            inv: Vec::with_capacity(n),
+            diag: vec![Matrix3::zeros(); n],
+            handle_diag: vec![Matrix3::zeros(); n],
+            free: vec![true; n],
+            iterations: 0,
+        }
+    }
+
+    /// Conjugate gradient iterations of the last step.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    /// Forget the last solution (the next solve starts from `dv = 0`).
+    pub fn reset(&mut self) {
+        self.dv.fill(V3::zeros());
+    }
+
+    /// Copy the state into [`Self::x`], [`Self::v`] and [`Self::free`]
+    /// (what the method needs to form its shifts), before [`Self::step`].
+    pub fn load(&mut self, s: &State, forces: &ForceModel) {
+        for p in 0..self.x.len() {
+            self.x[p] = s.x.get(p);
+            self.v[p] = s.v.get(p);
+            self.free[p] = forces.inv_mass[p] > 0.0;
+        }
+    }
+
+    /// One step with coefficient `g` and the history `shifts` (none: zero),
+    /// from the state [`Self::load`] copied; writes `x1`, `v1` into `s`.
+    pub fn step(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        g: f64,
+        shifts: Option<Shifts<'_>>,
+    ) {
+        let (nx, ny) = (s.x.nx(), s.x.ny());
+        let springs: &Springs = self
+            .springs
+            .get_or_insert_with(|| springs_of(&forces.forward.terms, nx, ny));
+        // f0 = m a at (x0, v0); this also prepares the normals at x0.
+        forces.accelerations(&s.x, &s.v, &mut self.acc);
+        let m = forces.mass;
+        for p in 0..self.x.len() {
+            let mut d = Matrix3::identity() * (m + g * forces.damping);
+            if forces.has_wind() {
+                let n = forces.normals.get(p);
+                d += n * n.transpose() * (g * forces.viscosity);
+            }
+            self.diag[p] = d;
+            self.handle_diag[p] = Matrix3::zeros();
+            // y = s + g v0, where -J_x is applied below.
+            self.y[p] = self.v[p] * g;
+            if let Some(sh) = shifts {
+                self.y[p] += sh.s[p];
+            }
+        }
+        for hd in &forces.handles {
+            let i = Matrix3::identity();
+            self.diag[hd.particle] += i * (g * hd.c + g * g * hd.k);
+            self.handle_diag[hd.particle] = i * hd.k;
+        }
+        self.jac.update(springs, &self.x, Hessian::Clamped);
+        // b = M w + g f0 - g (-J_x) y.
+        let stiffness = Operator {
+            springs,
+            jac: &self.jac,
+            diag: &self.handle_diag,
+            w_stiff: 1.0,
+            w_damp: 0.0,
+            free: &self.free,
+        };
+        stiffness.apply(&self.y, &mut self.ky);
+        for p in 0..self.b.len() {
+            self.b[p] = (self.acc.get(p) * m - self.ky[p]) * g;
+            if let Some(sh) = shifts {
+                self.b[p] += sh.w[p] * m;
+            }
+        }
+        filter(&self.free, &mut self.b);
+        let system = Operator {
+            diag: &self.diag,
+            w_stiff: g * g,
+            w_damp: g * forces.damper,
+            ..stiffness
+        };
+        system.inverse_diagonal(&mut self.inv);
+        let out = self.cg.solve(
+            &system,
+            &self.inv,
+            &self.b,
+            &mut self.dv,
+            self.tolerance,
+            self.max_iterations,
+        );
+        self.iterations = out.iterations;
+        for p in 0..self.x.len() {
+            let v1 = self.v[p] + self.dv[p];
+            let mut x1 = self.x[p] + v1 * g;
+            if let Some(sh) = shifts {
+                x1 += sh.s[p];
+            }
+            s.v.set(p, v1);
+            s.x.set(p, x1);
+        }
     }
 }
 

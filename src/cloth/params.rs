@@ -18,8 +18,8 @@ pub const MAX_PARTICLES: u64 = 1 << 20;
 pub const MAX_STEPS: u64 = 10_000_000_000;
 /// Largest number of recorded frames in one run.
 pub const MAX_FRAMES: u64 = 100_000;
-/// Largest step of the implicit integrator, s. Implicit Euler is stable at
-/// any step; past this a step no longer resolves the swing of a cloth of
+/// Largest step of the implicit integrators, s. Implicit Euler and BDF2
+/// are stable at any step; past this a step no longer resolves the swing of a cloth of
 /// ordinary size (a pendulum of 1 m swings with a period of 2 s).
 pub const MAX_IMPLICIT_DT: f64 = 0.1;
 /// Most conjugate gradient iterations per implicit step.
@@ -608,11 +608,11 @@ pub fn stable_dt(
         Method::Rk4 => 2.0 * std::f64::consts::SQRT_2,
         Method::Beeman => 3.0f64.sqrt(),
         Method::SymplecticEuler | Method::VelocityVerlet => 2.0,
-        Method::ImplicitEuler => {
+        Method::ImplicitEuler | Method::Bdf2 => {
             return StableDt {
                 dt_max: MAX_IMPLICIT_DT,
                 explain: format!(
-                    "implicit Euler is stable at any step; telar caps it at {MAX_IMPLICIT_DT} s so that a step resolves the swing"
+                    "an implicit method is stable at any step; telar caps it at {MAX_IMPLICIT_DT} s so that a step resolves the swing"
                 ),
             };
         }

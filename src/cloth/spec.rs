@@ -203,16 +203,19 @@ pub enum Method {
     Rk4,
     /// Linearised backward Euler after Baraff & Witkin (1998).
     ImplicitEuler,
+    /// Linearised BDF2 after Choi & Ko (2002).
+    Bdf2,
 }
 
 impl Method {
     /// Every method, in a fixed order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Beeman,
         Method::SymplecticEuler,
         Method::VelocityVerlet,
         Method::Rk4,
         Method::ImplicitEuler,
+        Method::Bdf2,
     ];
 
     /// The method a spec names, or an error that lists the names.
@@ -237,12 +240,13 @@ impl Method {
             Method::VelocityVerlet => "velocity_verlet",
             Method::Rk4 => "rk4",
             Method::ImplicitEuler => "implicit_euler",
+            Method::Bdf2 => "bdf2",
         }
     }
 
     /// Whether the method solves a system per step (no explicit step bound).
     pub fn is_implicit(self) -> bool {
-        self == Method::ImplicitEuler
+        matches!(self, Method::ImplicitEuler | Method::Bdf2)
     }
 }
 

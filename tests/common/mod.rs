@@ -25,6 +25,40 @@ pub fn with_method(mut s: ClothSpec, method: Method, dt: f64) -> ClothSpec {
     s
 }
 
+/// The report's set-ups (model.md section 7) at stiffness `k` on an
+/// `n x n` grid: two corners pinned with c = 0.99 (study 1), the top edge
+/// pinned with c = 0.5 and c = 1 (studies 2 and 3), three particles of the
+/// top edge pinned with c = 0.5 (study 4).
+pub fn setups(n: u32, k: f64) -> Vec<(&'static str, ClothSpec)> {
+    let base = |pins: PinPreset, c: f64| {
+        let mut s = blank(n, n, Orientation::Vertical);
+        s.springs.stiffness = k;
+        s.gravity = [0.0, -9.8, 0.0];
+        s.damping = c;
+        s.pins.preset = pins;
+        s
+    };
+    let mut three = base(PinPreset::None, 0.5);
+    three.pins.points = vec![[0, 0], [n / 2, 0], [n - 1, 0]];
+    vec![
+        ("two corners, c = 0.99", base(PinPreset::TopCorners, 0.99)),
+        ("top edge, c = 0.5", base(PinPreset::TopEdge, 0.5)),
+        ("top edge, c = 1", base(PinPreset::TopEdge, 1.0)),
+        ("three pins, c = 0.5", three),
+    ]
+}
+
+/// A 6 x 6 cloth hanging from two corners, K = 10 000, with drag c = 10
+/// so that it settles within 2 s.
+pub fn small_hanging() -> ClothSpec {
+    let mut s = blank(6, 6, Orientation::Vertical);
+    s.springs.stiffness = 10_000.0;
+    s.gravity = [0.0, -9.8, 0.0];
+    s.damping = 10.0;
+    s.pins.preset = PinPreset::TopCorners;
+    s
+}
+
 pub fn sim(spec: &ClothSpec, threads: usize) -> Simulation {
     let params = Params::from_spec(spec).unwrap_or_else(|e| panic!("test spec is invalid: {e}"));
     Simulation::new(params, threads)

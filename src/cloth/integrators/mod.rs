@@ -7,12 +7,15 @@
 //! | velocity Verlet | `verlet.rs` | 2 | 1 |
 //! | classic Runge-Kutta | `rk4.rs` | 4 | 4 |
 //! | implicit Euler after Baraff & Witkin (large steps) | `implicit_euler.rs` | 1 | 1, and one conjugate gradient solve |
+//! | BDF2 after Choi & Ko (large steps) | `bdf2.rs` | 2 | 1, and one conjugate gradient solve |
 //!
 //! The explicit methods are stable below `params::stable_dt`; implicit
-//! Euler at any step (the spec caps it at `params::MAX_IMPLICIT_DT`).
+//! Euler and BDF2 at any step (the spec caps them at
+//! `params::MAX_IMPLICIT_DT`).
 //!
 //! A new method is one file and one arm in [`new_integrator`].
 
+pub mod bdf2;
 pub mod beeman;
 pub mod implicit_euler;
 pub mod rk4;
@@ -66,6 +69,7 @@ pub fn new_integrator(p: &Params) -> Box<dyn Integrator> {
             p.cg_tolerance,
             p.cg_max_iterations,
         )),
+        Method::Bdf2 => Box::new(bdf2::Bdf2::new(nx, ny, p.cg_tolerance, p.cg_max_iterations)),
     }
 }
 
