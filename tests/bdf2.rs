@@ -6,9 +6,8 @@
 
 mod common;
 
-use common::{blank, setups, sim, small_hanging, with_method};
-use nalgebra::Vector3;
-use telar::cloth::spec::{Method, Orientation, PinPreset};
+use common::{falling_with_drag, oscillator, setups, sim, small_hanging, with_method};
+use telar::cloth::spec::Method;
 use telar::cloth::state::State;
 use telar::cloth::{Params, Simulation};
 
@@ -78,22 +77,6 @@ fn at_large_steps_it_never_diverges_and_with_damping_its_energy_does_not_rise() 
     }
 }
 
-/// A particle (m = 1) on a spring of stiffness `k` to a pinned one,
-/// moving along the spring, displaced by `u0`, with drag `c`, at step `h`.
-fn oscillator(k: f64, c: f64, h: f64, u0: f64) -> (Simulation, Vector3<f64>) {
-    let mut s = blank(1, 2, Orientation::Vertical);
-    s.springs.topology = 4;
-    s.springs.stiffness = k;
-    s.damping = c;
-    s.pins.preset = PinPreset::TopEdge;
-    let mut spec = with_method(s, Method::Bdf2, h);
-    spec.integrator.cg_tolerance = 1e-12;
-    let mut sim = sim(&spec, 1);
-    let rest = sim.state().x.get(1);
-    sim.state_mut().x.set(1, rest - Vector3::new(0.0, u0, 0.0));
-    (sim, rest)
-}
-
 #[test]
 fn with_damping_its_energy_can_rise_in_a_step_but_not_its_g_energy() {
     // The damped oscillator at omega h = 0.1 and damping ratio 0.5: the
@@ -101,7 +84,7 @@ fn with_damping_its_energy_can_rise_in_a_step_but_not_its_g_energy() {
     // 4.6e-4 of itself at two steps of the first 100 (where v is near 0),
     // far beyond the CG tolerance; G = (E(y1) + E(2 y1 - y0)) / 2 falls at
     // every step, as Dahlquist's G-stability has it for a linear system.
-    let (mut sim, _) = oscillator(100.0, 10.0, 0.01, 0.01);
+    let (mut sim, _) = oscillator(Method::Bdf2, 100.0, 10.0, 0.01, 0.01);
     let spec = sim.params().clone();
     let mut probe = Simulation::new(spec, 1);
     let mut prev = sim.state().clone();
@@ -128,30 +111,12 @@ fn a_falling_particle_with_drag_follows_bdf2_and_its_error_is_second_order() {
     // and the error against v(t) = (m g / c)(1 - e^(-c t / m)) falls by 4
     // when the step halves.
     let (c, g) = (2.0, 9.8);
-    let run = |dt: f64| -> f64 {
-        let mut s = blank(2, 1, Orientation::Horizontal);
-        s.gravity = [0.0, -g, 0.0];
-        s.damping = c;
-        let mut sim = sim(&with_method(s, Method::Bdf2, dt), 1);
-        let steps = (1.0 / dt).round() as u64;
-        let (mut v_prev, mut v) = (0.0, 0.0);
-        for n in 0..steps {
-            sim.advance(1).expect("stable");
-            let next = if n == 0 {
-                (v - dt * g) / (1.0 + dt * c)
-            } else {
-                let k = 2.0 * dt / 3.0;
-                (4.0 * v / 3.0 - v_prev / 3.0 - k * g) / (1.0 + k * c)
-            };
-            (v_prev, v) = (v, next);
-            let vy = sim.state().v.get(0).y;
-            assert!(
-                (vy - v).abs() < 1e-12,
-                "step {n}: {vy} vs the recurrence {v}"
-            );
-        }
-        let exact = -(g / c) * (1.0 - (-c * 1.0f64).exp());
-        (sim.state().v.get(0).y - exact).abs()
+    let run = |dt: f64| {
+        falling_with_drag(Method::Bdf2, dt, c, g, |n, v_prev, v| {
+            let k = if n == 0 { dt } else { 2.0 * dt / 3.0 };
+            let history = if n == 0 { v } else { (4.0 * v - v_prev) / 3.0 };
+            (history - k * g) / (1.0 + k * c)
+        })
     };
     let (e1, e2) = (run(1e-2), run(5e-3));
     let ratio = e1 / e2;
@@ -171,7 +136,7 @@ fn an_oscillator_follows_the_bdf2_recurrence_and_keeps_its_amplitude() {
     let k: f64 = 100.0;
     let omega = k.sqrt();
     let h: f64 = 0.01;
-    let (mut sim, rest) = oscillator(k, 0.0, h, 0.01);
+    let (mut sim, rest) = oscillator(Method::Bdf2, k, 0.0, h, 0.01);
     let (mut u, mut v) = (-0.01, 0.0);
     let (mut u_prev, mut v_prev) = (u, v);
     let a0 = omega * 0.01;

@@ -5,11 +5,11 @@
 
 mod common;
 
-use common::{blank, setups, sim, small_hanging, with_method};
+use common::{blank, falling_with_drag, oscillator, setups, sim, small_hanging, with_method};
 use nalgebra::Vector3;
 use telar::cloth::Params;
 use telar::cloth::equilibrium::{EquilibriumOptions, solve};
-use telar::cloth::spec::{Method, Orientation, PinPreset};
+use telar::cloth::spec::{Method, Orientation};
 
 #[test]
 fn at_large_steps_it_never_diverges_and_with_damping_its_energy_never_rises() {
@@ -56,21 +56,10 @@ fn a_falling_particle_with_drag_follows_backward_euler_and_its_error_is_first_or
     // v_n = (v_{n-1} + h g) / (1 + h c / m) exactly, and the error against
     // v(t) = (m g / c)(1 - e^(-c t / m)) halves with the step.
     let (c, g) = (2.0, 9.8);
-    let run = |dt: f64| -> f64 {
-        let mut s = blank(2, 1, Orientation::Horizontal);
-        s.gravity = [0.0, -g, 0.0];
-        s.damping = c;
-        let mut sim = sim(&with_method(s, Method::ImplicitEuler, dt), 1);
-        let steps = (1.0 / dt).round() as u64;
-        let mut v = 0.0;
-        for _ in 0..steps {
-            sim.advance(1).expect("stable");
-            v = (v - dt * g) / (1.0 + dt * c);
-            let vy = sim.state().v.get(0).y;
-            assert!((vy - v).abs() < 1e-12, "{vy} vs the recurrence {v}");
-        }
-        let exact = -(g / c) * (1.0 - (-c * 1.0f64).exp());
-        (sim.state().v.get(0).y - exact).abs()
+    let run = |dt: f64| {
+        falling_with_drag(Method::ImplicitEuler, dt, c, g, |_, _, v| {
+            (v - dt * g) / (1.0 + dt * c)
+        })
     };
     let (e1, e2) = (run(1e-2), run(5e-3));
     let ratio = e1 / e2;
@@ -88,17 +77,7 @@ fn an_oscillator_decays_by_backward_eulers_factor_per_step() {
     let k: f64 = 100.0;
     let omega = k.sqrt();
     let h: f64 = 0.05;
-    let mut s = blank(1, 2, Orientation::Vertical);
-    s.springs.topology = 4;
-    s.springs.stiffness = k;
-    s.pins.preset = PinPreset::TopEdge;
-    let mut spec = with_method(s, Method::ImplicitEuler, h);
-    spec.integrator.cg_tolerance = 1e-12;
-    let mut sim = sim(&spec, 1);
-    let rest = sim.state().x.get(1);
-    sim.state_mut()
-        .x
-        .set(1, rest - Vector3::new(0.0, 0.01, 0.0));
+    let (mut sim, rest) = oscillator(Method::ImplicitEuler, k, 0.0, h, 0.01);
     let amplitude = |sim: &telar::cloth::Simulation| {
         let u = sim.state().x.get(1).y - rest.y;
         let v = sim.state().v.get(1).y;

@@ -64,6 +64,61 @@ pub fn sim(spec: &ClothSpec, threads: usize) -> Simulation {
     Simulation::new(params, threads)
 }
 
+/// A particle (m = 1) on a spring of stiffness `k` to a pinned one,
+/// moving along the spring, displaced by `u0`, with drag `c`, stepped by
+/// `method` at `h` with a tight CG tolerance; the simulation and the
+/// particle's rest position.
+pub fn oscillator(
+    method: Method,
+    k: f64,
+    c: f64,
+    h: f64,
+    u0: f64,
+) -> (Simulation, nalgebra::Vector3<f64>) {
+    let mut s = blank(1, 2, Orientation::Vertical);
+    s.springs.topology = 4;
+    s.springs.stiffness = k;
+    s.damping = c;
+    s.pins.preset = PinPreset::TopEdge;
+    let mut spec = with_method(s, method, h);
+    spec.integrator.cg_tolerance = 1e-12;
+    let mut sim = sim(&spec, 1);
+    let rest = sim.state().x.get(1);
+    sim.state_mut()
+        .x
+        .set(1, rest - nalgebra::Vector3::new(0.0, u0, 0.0));
+    (sim, rest)
+}
+
+/// One free particle's fall with drag `c` under gravity `g` (a 1 x 2 grid
+/// whose spring stays at rest) for 1 s at `dt`: each step's velocity must
+/// be `next(n, v_n-1, v_n)` to 1e-12; returns the error at 1 s against
+/// `v(t) = (m g / c)(1 - e^(-c t / m))`, m = 1.
+pub fn falling_with_drag(
+    method: Method,
+    dt: f64,
+    c: f64,
+    g: f64,
+    next: impl Fn(u64, f64, f64) -> f64,
+) -> f64 {
+    let mut s = blank(2, 1, Orientation::Horizontal);
+    s.gravity = [0.0, -g, 0.0];
+    s.damping = c;
+    let mut sim = sim(&with_method(s, method, dt), 1);
+    let (mut v_prev, mut v) = (0.0, 0.0);
+    for n in 0..(1.0 / dt).round() as u64 {
+        sim.advance(1).expect("stable");
+        (v_prev, v) = (v, next(n, v_prev, v));
+        let vy = sim.state().v.get(0).y;
+        assert!(
+            (vy - v).abs() < 1e-12,
+            "step {n}: {vy} vs the recurrence {v}"
+        );
+    }
+    let exact = -(g / c) * (1.0 - (-c * 1.0f64).exp());
+    (sim.state().v.get(0).y - exact).abs()
+}
+
 /// Deterministic pseudo-random numbers in [-1, 1) (a 64-bit LCG).
 pub struct Lcg(pub u64);
 
