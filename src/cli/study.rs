@@ -32,7 +32,7 @@ pub struct StudyArgs {
     #[arg(long)]
     pub dt: Option<f64>,
     /// Integrator for every run, in place of the study's own (for example
-    /// implicit_euler, with a --dt it allows such as 1e-2).
+    /// implicit_euler or bdf2, with a --dt they allow such as 1e-2).
     #[arg(long)]
     pub method: Option<String>,
     /// No progress bar.
