@@ -1613,6 +1613,14 @@ components:
           description: Seed of the random generator (ChaCha8) that drives the gusts. 0 to 2^64 - 1.
           minimum: 0
           default: 0
+        obstacles:
+          type: array
+          description: Solid obstacles the cloth cannot enter, resolved in this order after each step. Default none.
+          items:
+            $ref: '#/components/schemas/ObstacleSpec'
+          default: []
+        self_collision:
+          $ref: '#/components/schemas/SelfCollisionSpec'
       example:
         version: 1
         grid: { nx: 15, ny: 15, spacing: 0.1, orientation: vertical }
@@ -1718,6 +1726,93 @@ components:
           default: [0, 0, 0]
         gusts:
           $ref: '#/components/schemas/GustSpec'
+
+    ObstacleSpec:
+      type: object
+      description: |
+        One solid obstacle. `shape` says which geometric fields it takes:
+        plane `point`, `normal`; sphere `center`, `radius`; box `min`, `max`;
+        capsule `a`, `b`, `radius`. A missing one, or one of another shape,
+        is refused with its field path (e.g. `obstacles[1].radius`).
+        After each step a free particle closer to the surface than
+        `thickness` is moved to `thickness` outside along the normal; an
+        inward velocity (relative to the obstacle) loses its normal part
+        `dv_n`, and its tangential speed shrinks by `friction * dv_n`, or
+        stops if smaller (Coulomb).
+      required: [shape]
+      additionalProperties: false
+      properties:
+        shape:
+          type: string
+          enum: [plane, sphere, box, capsule]
+        point:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Plane only, required. A point of its surface at t = 0, m.
+        normal:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Plane only, required. Outward normal (not zero; made unit).
+        center:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Sphere only, required. Centre at t = 0, m.
+        radius:
+          type: number
+          description: Sphere and capsule, required. Radius, m. Above 0.
+          exclusiveMinimum: 0
+        min:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Box only, required. Lowest corner at t = 0, m.
+        max:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Box only, required. Highest corner at t = 0, m; above `min` on every axis.
+        a:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Capsule only, required. One end of its axis at t = 0, m.
+        b:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Capsule only, required. The other end of its axis at t = 0, m.
+        thickness:
+          type: number
+          description: Contact distance outside the surface, m. 0 or more.
+          minimum: 0
+          default: 0.01
+        friction:
+          type: number
+          description: Coulomb friction coefficient. 0 or more.
+          minimum: 0
+          default: 0.3
+        velocity:
+          allOf:
+            - $ref: '#/components/schemas/Vec3'
+          description: Constant velocity of the whole obstacle, m/s.
+          default: [0, 0, 0]
+      example: { shape: sphere, center: [0.75, -0.45, 0.75], radius: 0.25, thickness: 0.01, friction: 0.4 }
+
+    SelfCollisionSpec:
+      type: object
+      description: |
+        Self-collision, off unless given: particles that no spring joins
+        repel once closer than `thickness` h, with the pair potential
+        `k (h - r)² / 2` (its energy is the observable `repulsion`), found
+        with a spatial hash rebuilt every step. A pair still closer than
+        0.6 h after the repulsion is pushed apart to 0.6 h.
+      required: [thickness, stiffness]
+      additionalProperties: false
+      properties:
+        thickness:
+          type: number
+          description: Repulsion range h, m. Above 0, at most `grid.spacing`.
+          exclusiveMinimum: 0
+        stiffness:
+          type: number
+          description: Repulsion stiffness k, N/m. Above 0, at most `particle_mass / (2 dt²)`.
+          exclusiveMinimum: 0
 
     GustSpec:
       type: object
@@ -2166,6 +2261,10 @@ components:
         - force_net
         - pin_reaction
         - wind_velocity
+        - repulsion
+        - dissipated_contact
+        - contacts
+        - self_pairs
       properties:
         step:
           type: integer
@@ -2185,7 +2284,7 @@ components:
           description: Gravitational energy `-Σ m g · (x - x0)` of the free particles, J; zero at the start.
         mechanical:
           type: number
-          description: kinetic + elastic + gravitational, J.
+          description: kinetic + elastic + gravitational + repulsion, J.
         dissipated_drag:
           type: number
           description: Energy taken by linear damping so far, `∫ c v² dt`, J.
@@ -2228,6 +2327,20 @@ components:
           allOf:
             - $ref: '#/components/schemas/Vec3'
           description: Fluid velocity now, m/s (moves with the gusts).
+        repulsion:
+          type: number
+          description: Self-collision repulsion energy `Σ k (h - r)² / 2` over the pairs in range, J; part of mechanical. 0 without self-collision.
+        dissipated_contact:
+          type: number
+          description: Kinetic energy taken by contact so far (obstacles and the self-collision safety net), J; part of the energy balance.
+        contacts:
+          type: integer
+          description: Particles that touched an obstacle at the last step.
+          minimum: 0
+        self_pairs:
+          type: integer
+          description: Particle pairs closer than the self-collision thickness at the last step.
+          minimum: 0
 
     EquilibriumRequest:
       type: object

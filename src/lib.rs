@@ -3,8 +3,9 @@
 //! # Layout
 //!
 //! - [`cloth`]: the physics. Spec and validation, mesh, struct-of-arrays
-//!   state, one file per force and per integrator, observables, the
-//!   simulation loop. Synchronous, deterministic, no I/O.
+//!   state, one file per force and per integrator, contact (obstacles and
+//!   self-collision), observables, the simulation loop. Synchronous,
+//!   deterministic, no I/O.
 //! - [`io`]: extended XYZ trajectories, CSV series, atomic file writes.
 //! - [`run`]: a batch run from a spec to an output folder.
 //! - [`equilibrium`]: the rest shape of a spec, found by minimising its

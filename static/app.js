@@ -253,7 +253,7 @@ function onText(m) {
       noteStatus(m.status, null, m.step);
       telar.pinned = m.pinned;
       const g = m.spec.grid;
-      view.setup(m.grid.nx, m.grid.ny, m.triangles, m.pinned, g.orientation, g.spacing);
+      view.setup(m.grid.nx, m.grid.ny, m.triangles, m.pinned, g.orientation, g.spacing, m.spec.obstacles);
       const gusts = !!(m.spec.wind && m.spec.wind.gusts);
       $("gusts").disabled = !gusts;
       $("gusts").checked = gusts;
@@ -312,7 +312,7 @@ function onFrame(buf) {
   }
   if (fields & 2) strain = new Float32Array(buf, off, n);
   // Queued and drawn on a later display frame, in order (frames.js).
-  view.update(pos, strain);
+  view.update(pos, strain, time);
   telar.framesReceived++;
   telar.lastStep = step;
   telar.lastTime = time;

@@ -75,6 +75,37 @@ void main() {
   }
 }`;
 
+// Obstacles: a flat slate colour, lit from the same light as the cloth,
+// shifted by uOffset (a moving obstacle's velocity times the time).
+const SOLID_VS = `#version 300 es
+layout(location = 0) in vec3 aPos;
+layout(location = 1) in vec3 aNormal;
+uniform mat4 uMVP;
+uniform vec3 uOffset;
+out vec3 vNormal;
+out vec3 vPos;
+void main() {
+  vPos = aPos + uOffset;
+  vNormal = aNormal;
+  gl_Position = uMVP * vec4(vPos, 1.0);
+}`;
+
+const SOLID_FS = `#version 300 es
+precision highp float;
+in vec3 vNormal;
+in vec3 vPos;
+uniform vec3 uEye;
+uniform vec3 uColor;
+out vec4 outColor;
+void main() {
+  vec3 n = normalize(vNormal);
+  vec3 v = normalize(uEye - vPos);
+  if (dot(n, v) < 0.0) n = -n;
+  vec3 l = normalize(vec3(0.4, 0.8, 0.6));
+  float diff = max(dot(n, l), 0.0);
+  outColor = vec4(uColor * (0.3 + 0.55 * diff + 0.15 * max(dot(n, v), 0.0)), 1.0);
+}`;
+
 function compile(gl, vs, fs) {
   const prog = gl.createProgram();
   for (const [type, src] of [[gl.VERTEX_SHADER, vs], [gl.FRAGMENT_SHADER, fs]]) {
@@ -121,6 +152,8 @@ export class ClothGL {
     this.gl = gl;
     this.mesh = compile(gl, MESH_VS, MESH_FS);
     this.overlay = compile(gl, OVERLAY_VS, OVERLAY_FS);
+    this.solid = compile(gl, SOLID_VS, SOLID_FS);
+    this.solids = [];
     this.n = 0;
     this.pinIdx = new Uint32Array(0);
   }
@@ -195,6 +228,56 @@ export class ClothGL {
     this.setPinned([]);
   }
 
+  // The obstacles' meshes (obstacles.js), replacing any before.
+  setObstacles(meshes) {
+    const gl = this.gl;
+    for (const s of this.solids) {
+      gl.deleteBuffer(s.posBuf);
+      gl.deleteBuffer(s.normBuf);
+      gl.deleteBuffer(s.idxBuf);
+      gl.deleteVertexArray(s.vao);
+    }
+    this.solids = meshes.map((m) => {
+      const vao = gl.createVertexArray();
+      gl.bindVertexArray(vao);
+      const attr = (loc, data) => {
+        const b = gl.createBuffer();
+        gl.bindBuffer(gl.ARRAY_BUFFER, b);
+        gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+        gl.enableVertexAttribArray(loc);
+        gl.vertexAttribPointer(loc, 3, gl.FLOAT, false, 0, 0);
+        return b;
+      };
+      const posBuf = attr(0, m.positions);
+      const normBuf = attr(1, m.normals);
+      const idxBuf = gl.createBuffer();
+      gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, idxBuf);
+      gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, m.indices, gl.STATIC_DRAW);
+      gl.bindVertexArray(null);
+      return { vao, posBuf, normBuf, idxBuf, count: m.indices.length, velocity: m.velocity, plane: m.shape === "plane" };
+    });
+  }
+
+  // The obstacles at simulated time `t`, s.
+  drawSolids(s) {
+    const gl = this.gl;
+    if (!this.solids.length) return;
+    const p = this.solid;
+    gl.useProgram(p.prog);
+    gl.uniformMatrix4fv(p.u.uMVP, false, s.vp);
+    gl.uniform3f(p.u.uEye, s.eye[0], s.eye[1], s.eye[2]);
+    const t = s.time || 0;
+    for (const o of this.solids) {
+      const v = o.velocity;
+      gl.uniform3f(p.u.uOffset, v[0] * t, v[1] * t, v[2] * t);
+      if (o.plane) gl.uniform3f(p.u.uColor, 0.42, 0.45, 0.4);
+      else gl.uniform3f(p.u.uColor, 0.55, 0.6, 0.7);
+      gl.bindVertexArray(o.vao);
+      gl.drawElements(gl.TRIANGLES, o.count, gl.UNSIGNED_INT, 0);
+    }
+    gl.bindVertexArray(null);
+  }
+
   setPinned(list) {
     const gl = this.gl;
     this.pinnedFlags.fill(0);
@@ -243,7 +326,8 @@ export class ClothGL {
 
   // One picture. `s`: width and height of the drawing buffer in pixels,
   // vp (the view-projection matrix), eye, range (of the colour scale),
-  // showParticles, showSprings. Null vp: the background only.
+  // showParticles, showSprings, time (simulated, s: where moving obstacles
+  // are). Null vp: the background only.
   draw(s) {
     const gl = this.gl;
     const c = this.canvas;
@@ -266,6 +350,7 @@ export class ClothGL {
     }
     gl.enable(gl.DEPTH_TEST);
     gl.disable(gl.CULL_FACE);
+    this.drawSolids(s);
     gl.enable(gl.POLYGON_OFFSET_FILL);
     gl.polygonOffset(1, 1);
     gl.useProgram(this.mesh.prog);

@@ -104,6 +104,29 @@ export const PRESETS = [
       pins: { preset: "left_edge" },
     }),
   },
+  {
+    // examples/drape-sphere.json: a 1.5 m square of 10 g particles falls
+    // onto a ball of radius 0.25 m standing on the floor and drapes over it
+    // onto the floor; self-collision keeps its folds apart. Topology 12,
+    // k = 500 N/m (bend 20): k_max = 4080 N/m, omega_max = 903 rad/s,
+    // dt < 1.9e-3 s; dt = 5e-4 s. The repulsion's bound m / (2 dt^2) =
+    // 2e4 N/m is well above its k = 500 N/m.
+    id: "drape-sphere",
+    label: "Drape over a sphere (31 x 31, obstacles, self-collision)",
+    spec: base({
+      grid: { nx: 31, ny: 31, spacing: 0.05, orientation: "horizontal" },
+      particle_mass: 0.01,
+      springs: { topology: 12, stiffness: 500, bend: 20, damper: 0 },
+      damping: 0.02,
+      pins: { preset: "none" },
+      integrator: { method: "beeman", dt: 5e-4 },
+      obstacles: [
+        { shape: "sphere", center: [0.75, -0.45, 0.75], radius: 0.25, thickness: 0.01, friction: 0.4 },
+        { shape: "plane", point: [0, -0.7, 0], normal: [0, 1, 0], thickness: 0.01, friction: 0.6 },
+      ],
+      self_collision: { thickness: 0.02, stiffness: 500 },
+    }),
+  },
   { id: "silk", label: "Silk (32 x 32)", spec: fabric(1.5e-4, 20, 8, 2e-4, 2e-4) },
   { id: "cotton", label: "Cotton (32 x 32)", spec: fabric(3.75e-4, 60, 12, 5e-4, 5e-4) },
   { id: "denim", label: "Denim (32 x 32)", spec: fabric(1e-3, 200, 12, 1e-3, 1e-3) },

@@ -9,6 +9,7 @@
 import { canvasSize } from "./canvas.js";
 import { ClothGL } from "./gl.js";
 import { FrameQueue } from "./frames.js";
+import { obstacleMeshes } from "./obstacles.js";
 
 // Column-major 4x4 matrices.
 function perspective(fovy, aspect, near, far) {
@@ -63,8 +64,8 @@ export class ClothView {
     this.queue = new FrameQueue();
   }
 
-  // A new cloth (from `hello`).
-  setup(nx, ny, triangles, pinned, orientation, spacing) {
+  // A new cloth (from `hello`), with the spec's obstacles (may be absent).
+  setup(nx, ny, triangles, pinned, orientation, spacing, obstacles) {
     const n = nx * ny;
     this.nx = nx;
     this.ny = ny;
@@ -74,6 +75,8 @@ export class ClothView {
     this.positions = new Float32Array(3 * n);
     this.strain = new Float32Array(n);
     this.drawing.setup(nx, ny, triangles);
+    this.drawing.setObstacles(obstacleMeshes(obstacles, spacing * Math.max(nx, ny)));
+    this.time = 0;
     this.setPinned(pinned);
     this.fitted = false;
     this.hiSmooth = 0;
@@ -87,8 +90,9 @@ export class ClothView {
   }
 
   // A frame as it arrives (views into the binary message, or null for a
-  // field it lacks): kept here for picking and queued for drawing.
-  update(pos, strain) {
+  // field it lacks; its simulated time, s): kept here for picking and
+  // queued for drawing.
+  update(pos, strain, time) {
     if (pos) this.positions.set(pos);
     if (strain) {
       this.strain.set(strain);
@@ -105,7 +109,7 @@ export class ClothView {
       this.fitted = true;
     }
     // Views into the message's own buffer, which nothing reuses: no copy.
-    this.queue.push([pos, strain]);
+    this.queue.push([pos, strain, time]);
   }
 
   // Frame the cloth: its bounding box, grown downwards for a horizontal
@@ -185,6 +189,7 @@ export class ClothView {
     const frame = this.queue.next();
     if (frame) {
       this.drawing.update(frame[0], frame[1]);
+      if (Number.isFinite(frame[2])) this.time = frame[2];
       this.dirty = true;
     }
     if (!this.dirty) return;
@@ -198,6 +203,7 @@ export class ClothView {
       range: this.range,
       showParticles: this.showParticles,
       showSprings: this.showSprings,
+      time: this.time,
     };
     this.drawing.draw(state);
     this.onDrawn();

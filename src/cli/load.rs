@@ -84,6 +84,8 @@ pub fn workload(n: u32, dt: f64) -> ClothSpec {
             ..RunSpec::default()
         },
         seed: 1,
+        obstacles: Vec::new(),
+        self_collision: None,
     }
 }
 

@@ -3,6 +3,7 @@
 //! `spec` (what a user writes) -> `params` (checked) -> `mesh` (structure)
 //! -> `sim` (state + `forces` + `integrators`) -> `observe` (what is measured).
 
+pub mod contact;
 pub mod equilibrium;
 pub mod forces;
 pub mod integrators;

@@ -27,7 +27,7 @@ pub struct Observables {
     pub elastic: f64,
     /// `-sum m g . (x - x0)`, zero at the start.
     pub gravitational: f64,
-    /// kinetic + elastic + gravitational.
+    /// kinetic + elastic + gravitational + repulsion.
     pub mechanical: f64,
     /// Energy taken by linear damping so far, `int c v^2 dt`.
     pub dissipated_drag: f64,
@@ -54,6 +54,16 @@ pub struct Observables {
     pub pin_reaction: [f64; 3],
     /// Fluid velocity, m/s.
     pub wind_velocity: [f64; 3],
+    /// Self-collision repulsion energy `sum k (h - r)^2 / 2` (part of
+    /// mechanical), J.
+    pub repulsion: f64,
+    /// Kinetic energy taken by contact so far (obstacles, self-collision
+    /// safety net), J.
+    pub dissipated_contact: f64,
+    /// Particles that touched an obstacle at the last step.
+    pub contacts: u32,
+    /// Pairs closer than the self-collision thickness at the last step.
+    pub self_pairs: u32,
 }
 
 impl Observables {
@@ -88,6 +98,9 @@ impl Observables {
                 c.push(format!("{v}_{axis}"));
             }
         }
+        for name in ["repulsion", "dissipated_contact", "contacts", "self_pairs"] {
+            c.push(name.to_string());
+        }
         c
     }
 
@@ -117,6 +130,12 @@ impl Observables {
         ] {
             v.extend_from_slice(&a);
         }
+        v.extend_from_slice(&[
+            self.repulsion,
+            self.dissipated_contact,
+            f64::from(self.contacts),
+            f64::from(self.self_pairs),
+        ]);
         v
     }
 }
@@ -204,8 +223,12 @@ impl Observer {
             }
         }
         let ledger = sim.ledger();
-        let mechanical = kinetic + elastic + gravitational;
-        let dissipated = ledger.dissipated_drag + ledger.dissipated_damper;
+        let contact = sim.contact();
+        let repulsion = contact.map_or(0.0, |c| c.repulsion_energy(sim.state()));
+        let counts = contact.map(|c| c.counts()).unwrap_or_default();
+        let mechanical = kinetic + elastic + gravitational + repulsion;
+        let dissipated =
+            ledger.dissipated_drag + ledger.dissipated_damper + ledger.dissipated_contact;
         Observables {
             step: sim.step_index(),
             time: sim.time(),
@@ -229,6 +252,10 @@ impl Observer {
             force_net: (internal + external).into(),
             pin_reaction: reaction.into(),
             wind_velocity: f.wind.into(),
+            repulsion,
+            dissipated_contact: ledger.dissipated_contact,
+            contacts: counts.obstacle,
+            self_pairs: counts.self_pairs,
         }
     }
 }

@@ -8,6 +8,7 @@ use std::fmt;
 
 use nalgebra::Vector3;
 
+use super::contact::ContactParams;
 use super::spec::{ClothSpec, GustSpec, Method, Orientation, PinPreset, SPEC_VERSION};
 
 /// Largest number of particles along one side of the grid.
@@ -166,6 +167,8 @@ pub struct Params {
     pub rest: Rest,
     pub divergence_stretch: f64,
     pub seed: u64,
+    /// Obstacles and self-collision (`cloth::contact`).
+    pub contact: ContactParams,
 }
 
 impl Params {
@@ -375,6 +378,13 @@ impl Params {
                 );
             }
         }
+        let valid = |field: &str, v: f64| c.ok_at(field).then_some(v);
+        let (dt_ok, mass_ok, spacing_ok) = (
+            valid("integrator.dt", dt),
+            valid("particle_mass", spec.particle_mass),
+            valid("grid.spacing", g.spacing),
+        );
+        let contact = super::contact::spec::check(&mut c, spec, dt_ok, mass_ok, spacing_ok);
         if !c.errors.is_empty() {
             return Err(SpecError {
                 errors: c.errors,
@@ -414,6 +424,7 @@ impl Params {
             },
             divergence_stretch: r.divergence_stretch,
             seed: spec.seed,
+            contact,
         })
     }
 }
@@ -534,6 +545,16 @@ pub fn parse_json_allowing<T: serde::de::DeserializeOwned>(
     Ok(value)
 }
 
+/// Lists of records a cloth spec holds, wherever the spec sits in a
+/// document (`obstacles`, `spec.obstacles`, `base.obstacles`, ...).
+const SPEC_RECORD_LISTS: [&str; 1] = ["obstacles"];
+
+/// Whether the array at `path` is one of [`SPEC_RECORD_LISTS`].
+fn is_record_list(path: &str) -> bool {
+    let last = path.rsplit('.').next().unwrap_or(path);
+    SPEC_RECORD_LISTS.contains(&last)
+}
+
 /// The first array that holds an object: its path and the object's index.
 fn object_in_array(
     v: &serde_json::Value,
@@ -550,7 +571,7 @@ fn object_in_array(
             object_in_array(x, p, allowed)
         }),
         serde_json::Value::Array(a) => a.iter().enumerate().find_map(|(n, x)| {
-            if x.is_object() && !allowed.contains(&path.as_str()) {
+            if x.is_object() && !allowed.contains(&path.as_str()) && !is_record_list(&path) {
                 Some((path.clone(), n))
             } else {
                 object_in_array(x, format!("{path}[{n}]"), allowed)
@@ -646,13 +667,14 @@ pub fn stable_dt(
     }
 }
 
-#[derive(Default)]
-struct Checker {
-    errors: Vec<FieldError>,
+/// Collects the errors of one spec, with checks that name the field.
+#[derive(Debug, Default)]
+pub(crate) struct Checker {
+    pub(crate) errors: Vec<FieldError>,
 }
 
 impl Checker {
-    fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
+    pub(crate) fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
         self.errors.push(FieldError {
             field: field.into(),
             message: message.into(),
@@ -675,7 +697,7 @@ impl Checker {
         }
     }
 
-    fn positive(&mut self, field: &str, value: f64) {
+    pub(crate) fn positive(&mut self, field: &str, value: f64) {
         if !value.is_finite() {
             self.fail(field, format!("must be a finite number, got {value}"));
         } else if value <= 0.0 {
@@ -688,7 +710,7 @@ impl Checker {
         }
     }
 
-    fn non_negative(&mut self, field: &str, value: f64) {
+    pub(crate) fn non_negative(&mut self, field: &str, value: f64) {
         if !value.is_finite() {
             self.fail(field, format!("must be a finite number, got {value}"));
         } else if value < 0.0 {
@@ -701,7 +723,7 @@ impl Checker {
         }
     }
 
-    fn vector(&mut self, field: &str, value: [f64; 3]) {
+    pub(crate) fn vector(&mut self, field: &str, value: [f64; 3]) {
         for (axis, v) in value.iter().enumerate() {
             if !v.is_finite() {
                 self.fail(

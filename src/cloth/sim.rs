@@ -1,7 +1,7 @@
 //! The simulation: a cloth, its forces, an integrator and the energy books.
 //!
 //! [`Simulation::step`] reads as its stages: move the gusts, integrate one
-//! step, account the power of the dissipative and driving forces (which also
+//! step, resolve contact (`contact`: obstacles, self-collision), account the power of the dissipative and driving forces (which also
 //! checks that every velocity is finite). [`Simulation::advance`] runs many
 //! steps on the simulation's own thread pool; all passes split by rows, so
 //! one or many threads give bit-identical results.
@@ -11,6 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
+use super::contact::Contact;
 use super::forces::{ForceModel, gusts::GustWalk};
 use super::integrators::{Integrator, new_integrator};
 use super::mesh::Mesh;
@@ -40,6 +41,10 @@ pub struct Ledger {
     pub dissipated_drag: f64,
     pub dissipated_damper: f64,
     pub wind_work: f64,
+    /// Kinetic energy taken by contact so far (obstacles and the
+    /// self-collision safety net; negative where a moving obstacle gave
+    /// more than it took).
+    pub dissipated_contact: f64,
     /// Powers at the last step: drag, damper, wind (W), for the trapezoid rule.
     power: [f64; 3],
 }
@@ -91,6 +96,8 @@ pub struct Simulation {
     pinned: Vec<bool>,
     /// Whether the gust walk moves the wind.
     gusts_on: bool,
+    /// Obstacles and self-collision, if the spec has any.
+    contact: Option<Contact>,
 }
 
 impl Simulation {
@@ -123,6 +130,7 @@ impl Simulation {
         let gusts = params.gusts.map(|g| GustWalk::new(g, params.seed));
         let row_sums = vec![[0.0; 2]; mesh.ny];
         let pinned = mesh.pinned.clone();
+        let contact = Contact::new(&params.contact, &mesh);
         Simulation {
             params,
             mesh,
@@ -138,6 +146,7 @@ impl Simulation {
             power_dirty: true,
             pinned,
             gusts_on: true,
+            contact,
         }
     }
 
@@ -167,6 +176,10 @@ impl Simulation {
     /// Linear solver iterations of the last step (0 for explicit methods).
     pub fn solver_iterations(&self) -> u32 {
         self.integrator.solver_iterations()
+    }
+    /// The contact stage, if the spec asks for obstacles or self-collision.
+    pub fn contact(&self) -> Option<&Contact> {
+        self.contact.as_ref()
     }
     /// Threads that step this simulation.
     pub fn threads(&self) -> usize {
@@ -314,6 +327,7 @@ impl Simulation {
             &mut self.row_sums,
         );
         self.step += 1;
+        let filled = self.resolve_contact() && filled;
         let power = self.power_from(filled)?;
         let dt = self.params.dt;
         let l = &mut self.ledger;
@@ -322,6 +336,28 @@ impl Simulation {
         l.wind_work += 0.5 * (l.power[2] + power[2]) * dt;
         l.power = power;
         Ok(())
+    }
+
+    /// The contact stage after a step; false if it changed the state (the
+    /// integrator's power sums are then stale).
+    fn resolve_contact(&mut self) -> bool {
+        let (t, dt) = (self.time(), self.params.dt);
+        let Some(c) = &mut self.contact else {
+            return true;
+        };
+        let removed = c.resolve(
+            &mut self.state,
+            &self.forces.inv_mass,
+            self.params.mass,
+            t,
+            dt,
+        );
+        self.ledger.dissipated_contact += removed;
+        if c.touched().is_empty() {
+            return true;
+        }
+        self.integrator.after_contact(&self.state, c.touched(), dt);
+        false
     }
 
     /// Powers of drag, dampers and wind at the current state, W; fails if a

@@ -10,6 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use super::contact::spec::{ObstacleSpec, SelfCollisionSpec, ShapeKind};
+
 /// The spec format version this build reads.
 pub const SPEC_VERSION: u32 = 1;
 
@@ -47,6 +49,12 @@ pub struct ClothSpec {
     /// Seed of the random generator (gusts). Default 0.
     #[serde(default)]
     pub seed: u64,
+    /// Solid obstacles (plane, sphere, box, capsule). Default none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// Repulsion between particles no spring joins. Default off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub self_collision: Option<SelfCollisionSpec>,
 }
 
 /// The rectangular particle grid.
@@ -378,6 +386,8 @@ impl ClothSpec {
             integrator: IntegratorSpec::default(),
             run: RunSpec::default(),
             seed: 1,
+            obstacles: Vec::new(),
+            self_collision: None,
         }
     }
 }

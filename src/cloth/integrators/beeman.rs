@@ -251,6 +251,28 @@ impl Integrator for Beeman {
         self.started = false;
     }
 
+    /// Contact moved the particles `touched` after the step. Their
+    /// accelerations `a(t)` and `a(t - dt)` are kept: they are the cloth's
+    /// forces, which contact does not change (it acts as an impulse and a
+    /// projection, outside the force model), and a reset would cost the
+    /// Euler bootstrap's two extra force evaluations at every step in
+    /// contact. What was predicted from the uncorrected state, the next
+    /// positions and predicted velocities, is predicted again from the
+    /// corrected one with the same formulas.
+    fn after_contact(&mut self, s: &State, touched: &[usize], dt: f64) {
+        if !self.started {
+            return;
+        }
+        let (x, v, a, ap) = (s.x.flat(), s.v.flat(), self.a.flat(), self.a_prev.flat());
+        for &p in touched {
+            for c in 0..3 {
+                let m = s.x.index(p, c);
+                self.x_next.flat_mut()[m] = predict_x(x[m], v[m], a[m], ap[m], dt);
+                self.v_pred.flat_mut()[m] = predict_v(v[m], a[m], ap[m], dt);
+            }
+        }
+    }
+
     fn step(
         &mut self,
         s: &mut State,

@@ -50,6 +50,12 @@ pub trait Integrator: Send + std::fmt::Debug {
     fn solver_iterations(&self) -> u32 {
         0
     }
+    /// Contact (`cloth::contact`) changed the positions and velocities of
+    /// the particles `touched` after the last step. A method that carries a
+    /// prediction of its next step makes it again for those from the
+    /// corrected state. Default: nothing to do (the method starts each step
+    /// from the state alone).
+    fn after_contact(&mut self, _state: &State, _touched: &[usize], _dt: f64) {}
 }
 
 /// The integrator a validated spec asks for, with buffers for its grid.

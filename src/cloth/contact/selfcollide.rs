@@ -1,0 +1,354 @@
+//! Self-collision: particles that no spring joins repel once closer than a
+//! thickness `h`, found with a spatial hash rebuilt every step.
+//!
+//! The repulsion is the particle model's `U_repel` (model.md section 8;
+//! Breen, House et al.), written here as a pair potential that is zero from
+//! `h` on and grows quadratically inside it:
+//!
+//! ```text
+//! U_repel = sum over pairs (p, q), r = |x_q - x_p| < h, of  k (h - r)^2 / 2
+//! F_p     = -dU/dx_p = -k (h - r) (x_q - x_p) / r      (and -F_p on q)
+//! ```
+//!
+//! It is conservative: its energy is an observable (`repulsion`) and part of
+//! the mechanical energy. It acts as a kick after each integration step,
+//! `v += F dt / m` at the step's new positions (a Lie splitting of the
+//! integrator and the repulsion, first order in the repulsion; the spec
+//! bounds `k` so that a pair's `omega dt = dt sqrt(2 k / m) <= 1`).
+//!
+//! Safety net: a pair still closer than `min_distance` (0.6 h) after the
+//! kick is pushed apart to it along the line joining them, mass-weighted
+//! (pinned particles stay), and their approach speed along that line is
+//! removed; the kinetic energy this takes is booked as `dissipated_contact`.
+//! It keeps pairs apart at a fast impact, where the soft repulsion alone
+//! would let them pass through one another within a step.
+//!
+//! The hash: a uniform grid of cells of side `h`, hashed into a table of
+//! twice as many buckets as particles and filled by a counting sort (no
+//! allocation after the first step, no hash map). Every pair closer than
+//! `h` lies in neighbouring cells, so each particle looks at the 27 cells
+//! around its own. One thread, particles in flat order: the pair list and
+//! every sum are the same on every run.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use super::Touched;
+use crate::cloth::mesh::Mesh;
+use crate::cloth::state::State;
+
+/// Most sweeps of the safety net per step (it stops at a sweep that moves
+/// nothing): a push can bring a particle too close to a third one.
+const SAFETY_SWEEPS: usize = 4;
+
+/// Checked self-collision parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfCollisionParams {
+    /// Repulsion range h, m.
+    pub thickness: f64,
+    /// Repulsion stiffness k, N/m.
+    pub stiffness: f64,
+    /// Pairs are pushed apart to at least this distance, m.
+    pub min_distance: f64,
+}
+
+/// Time spent in the hash, summed over steps.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HashTimings {
+    /// Steps measured.
+    pub steps: u64,
+    /// Building the hash (cells, counting sort), s.
+    pub build_s: f64,
+    /// Finding the pairs closer than h, s.
+    pub query_s: f64,
+    /// Repulsion kick and safety projection, s.
+    pub respond_s: f64,
+}
+
+/// The self-collision stage and its buffers.
+#[derive(Debug, Clone)]
+pub struct SelfCollision {
+    pub params: SelfCollisionParams,
+    nx: usize,
+    /// `joined[(dj + 2) * 5 + (di + 2)]`: a spring joins offset (di, dj).
+    joined: [bool; 25],
+    /// Per particle: its bucket.
+    bucket: Vec<u32>,
+    /// Per bucket: where its particles start in `sorted` (one more entry).
+    start: Vec<u32>,
+    sorted: Vec<u32>,
+    /// Pairs closer than h at the last step, `p < q`.
+    pub pairs: Vec<(u32, u32)>,
+    /// Safety projections at the last step.
+    pub projections: u32,
+    pub timings: HashTimings,
+}
+
+/// The cell of a position.
+fn cell(x: Vector3<f64>, inv_h: f64) -> [i64; 3] {
+    [0, 1, 2].map(|c| (x[c] * inv_h).floor() as i64)
+}
+
+/// The bucket of a cell in a table of `mask + 1` buckets.
+fn hash(c: [i64; 3], mask: u64) -> u32 {
+    let h = (c[0] as u64).wrapping_mul(73_856_093)
+        ^ (c[1] as u64).wrapping_mul(19_349_663)
+        ^ (c[2] as u64).wrapping_mul(83_492_791);
+    (h & mask) as u32
+}
+
+impl SelfCollision {
+    pub fn new(params: SelfCollisionParams, mesh: &Mesh) -> Self {
+        let mut joined = [false; 25];
+        for t in &mesh.stencil {
+            if t.di.abs() <= 2 && t.dj.abs() <= 2 {
+                joined[((t.dj + 2) * 5 + t.di + 2) as usize] = true;
+            }
+        }
+        joined[12] = true; // a particle and itself
+        let n = mesh.particles();
+        let buckets = (2 * n).next_power_of_two();
+        Self {
+            params,
+            nx: mesh.nx,
+            joined,
+            bucket: vec![0; n],
+            start: vec![0; buckets + 1],
+            sorted: vec![0; n],
+            pairs: Vec::new(),
+            projections: 0,
+            timings: HashTimings::default(),
+        }
+    }
+
+    /// Whether a spring joins `p` and `q`.
+    fn joined(&self, p: usize, q: usize) -> bool {
+        let (pi, pj) = ((p % self.nx) as i64, (p / self.nx) as i64);
+        let (qi, qj) = ((q % self.nx) as i64, (q / self.nx) as i64);
+        let (di, dj) = (qi - pi, qj - pj);
+        di.abs() <= 2 && dj.abs() <= 2 && self.joined[((dj + 2) * 5 + di + 2) as usize]
+    }
+
+    /// Rebuild the hash at the positions `state.x`.
+    fn build(&mut self, state: &State) {
+        let inv_h = 1.0 / self.params.thickness;
+        let mask = (self.start.len() - 2) as u64;
+        self.start.fill(0);
+        for (p, x) in state.x.iter().enumerate() {
+            let b = hash(cell(x, inv_h), mask);
+            self.bucket[p] = b;
+            self.start[b as usize + 1] += 1;
+        }
+        for b in 1..self.start.len() {
+            self.start[b] += self.start[b - 1];
+        }
+        // Fill each bucket in particle order, using `start` as the cursor
+        // and restoring it after.
+        for p in 0..self.bucket.len() {
+            let b = self.bucket[p] as usize;
+            self.sorted[self.start[b] as usize] = p as u32;
+            self.start[b] += 1;
+        }
+        for b in (1..self.start.len()).rev() {
+            self.start[b] = self.start[b - 1];
+        }
+        self.start[0] = 0;
+    }
+
+    /// Every pair `p < q` no spring joins, closer than h, into `pairs`.
+    fn query(&mut self, state: &State) {
+        let h = self.params.thickness;
+        let (inv_h, h2) = (1.0 / h, h * h);
+        let mask = (self.start.len() - 2) as u64;
+        self.pairs.clear();
+        let mut seen = [u32::MAX; 27];
+        for p in 0..self.bucket.len() {
+            let xp = state.x.get(p);
+            let c = cell(xp, inv_h);
+            let mut n = 0;
+            for d in 0..27i64 {
+                let near = [
+                    c[0].wrapping_add(d % 3 - 1),
+                    c[1].wrapping_add((d / 3) % 3 - 1),
+                    c[2].wrapping_add(d / 9 - 1),
+                ];
+                let b = hash(near, mask);
+                if seen[..n].contains(&b) {
+                    continue;
+                }
+                seen[n] = b;
+                n += 1;
+                let (lo, hi) = (self.start[b as usize], self.start[b as usize + 1]);
+                for &q in &self.sorted[lo as usize..hi as usize] {
+                    let q = q as usize;
+                    if q > p && (state.x.get(q) - xp).norm_squared() < h2 && !self.joined(p, q) {
+                        self.pairs.push((p as u32, q as u32));
+                    }
+                }
+            }
+        }
+        // Buckets are visited cell by cell: put the pairs in one order.
+        self.pairs.sort_unstable();
+    }
+
+    /// The repulsion energy at `state`, J: over the pairs a fresh search
+    /// finds (the state may have changed since the last step).
+    pub fn energy(&self, state: &State) -> f64 {
+        let (h, k) = (self.params.thickness, self.params.stiffness);
+        let mut fresh = self.clone();
+        fresh.build(state);
+        fresh.query(state);
+        fresh
+            .pairs
+            .iter()
+            .map(|&(p, q)| {
+                let r = (state.x.get(q as usize) - state.x.get(p as usize)).norm();
+                if r < h {
+                    0.5 * k * (h - r) * (h - r)
+                } else {
+                    0.0
+                }
+            })
+            .sum()
+    }
+
+    /// The first half of the stage: hash, then the repulsion kick over
+    /// `dt`. Marks the particles it changed.
+    pub fn kick(&mut self, state: &mut State, inv_mass: &[f64], dt: f64, touched: &mut Touched) {
+        let t0 = Instant::now();
+        self.build(state);
+        let t1 = Instant::now();
+        self.query(state);
+        let t2 = Instant::now();
+        let (h, k) = (self.params.thickness, self.params.stiffness);
+        for &(p, q) in &self.pairs {
+            let (p, q) = (p as usize, q as usize);
+            let d = state.x.get(q) - state.x.get(p);
+            let r = d.norm();
+            let u = if r > 0.0 { d / r } else { Vector3::y() };
+            let impulse = u * (k * (h - r) * dt);
+            state.v.set(p, state.v.get(p) - impulse * inv_mass[p]);
+            state.v.set(q, state.v.get(q) + impulse * inv_mass[q]);
+            touched.mark(p);
+            touched.mark(q);
+        }
+        let tm = &mut self.timings;
+        tm.steps += 1;
+        tm.build_s += (t1 - t0).as_secs_f64();
+        tm.query_s += (t2 - t1).as_secs_f64();
+        tm.respond_s += t2.elapsed().as_secs_f64();
+    }
+
+    /// The second half: the safety net, in sweeps over the pairs, with
+    /// `inv_mass` (0 for a particle held: pinned, or resting on an
+    /// obstacle, which the push must not drive into it). Returns the
+    /// kinetic energy removed, J.
+    pub fn safety(&mut self, state: &mut State, inv_mass: &[f64], mass: f64) -> f64 {
+        let t0 = Instant::now();
+        let d_min = self.params.min_distance;
+        self.projections = 0;
+        let mut removed = 0.0;
+        for _ in 0..SAFETY_SWEEPS {
+            let before = self.projections;
+            removed += self.project(state, inv_mass, mass, d_min);
+            if self.projections == before {
+                break;
+            }
+        }
+        self.timings.respond_s += t0.elapsed().as_secs_f64();
+        removed
+    }
+
+    /// One sweep of the safety net over the pairs, in order: push apart
+    /// those closer than `d_min`. Returns the kinetic energy removed, J.
+    fn project(&mut self, state: &mut State, inv_mass: &[f64], mass: f64, d_min: f64) -> f64 {
+        let mut removed = 0.0;
+        for &(p, q) in &self.pairs {
+            let (p, q) = (p as usize, q as usize);
+            let w = inv_mass[p] + inv_mass[q];
+            let d = state.x.get(q) - state.x.get(p);
+            let r = d.norm();
+            if r >= d_min || w == 0.0 {
+                continue;
+            }
+            let u = if r > 0.0 { d / r } else { Vector3::y() };
+            let (wp, wq) = (inv_mass[p] / w, inv_mass[q] / w);
+            state.x.set(p, state.x.get(p) - u * ((d_min - r) * wp));
+            state.x.set(q, state.x.get(q) + u * ((d_min - r) * wq));
+            let (vp, vq) = (state.v.get(p), state.v.get(q));
+            let approach = (vq - vp).dot(&u);
+            if approach < 0.0 {
+                let (vp2, vq2) = (vp + u * (approach * wp), vq - u * (approach * wq));
+                removed += 0.5
+                    * mass
+                    * (vp.norm_squared() + vq.norm_squared()
+                        - vp2.norm_squared()
+                        - vq2.norm_squared());
+                state.v.set(p, vp2);
+                state.v.set(q, vq2);
+            }
+            self.projections += 1;
+        }
+        removed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloth::params::Params;
+    use crate::cloth::spec::ClothSpec;
+    use crate::cloth::state::Field3;
+
+    #[test]
+    fn the_hash_finds_exactly_the_unjoined_pairs_a_brute_force_search_finds() {
+        let mut spec = ClothSpec::example();
+        spec.grid.nx = 12;
+        spec.grid.ny = 9;
+        let params = Params::from_spec(&spec).expect("valid");
+        let mesh = Mesh::new(&params);
+        let h = 0.3;
+        let mut sc = SelfCollision::new(
+            SelfCollisionParams {
+                thickness: h,
+                stiffness: 1.0,
+                min_distance: 0.6 * h,
+            },
+            &mesh,
+        );
+        // A crumpled cloth: pseudo-random positions in a 1 m box, some far out.
+        let n = mesh.particles();
+        let mut x = Field3::zeros(mesh.nx, mesh.ny);
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for p in 0..n {
+            let scale = if p % 17 == 0 { 40.0 } else { 1.0 };
+            x.set(p, Vector3::new(next(), next() - 0.5, -next()) * scale);
+        }
+        let state = State {
+            x,
+            v: Field3::zeros(mesh.nx, mesh.ny),
+        };
+        sc.build(&state);
+        sc.query(&state);
+        let mut brute = Vec::new();
+        for p in 0..n {
+            for q in p + 1..n {
+                if (state.x.get(q) - state.x.get(p)).norm() < h && !sc.joined(p, q) {
+                    brute.push((p as u32, q as u32));
+                }
+            }
+        }
+        assert!(brute.len() > 50, "a test with pairs: {}", brute.len());
+        assert_eq!(sc.pairs, brute);
+        // Spring neighbours are never pairs: (1, 0) and (1, 1) are joined
+        // in topology 8, (2, 0) is not.
+        assert!(sc.joined(0, 1) && sc.joined(0, mesh.nx + 1) && !sc.joined(0, 2));
+    }
+}
