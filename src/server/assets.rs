@@ -41,6 +41,11 @@ const FILES: &[(&str, &str, &[u8])] = &[
         include_bytes!("../../static/gl.js"),
     ),
     (
+        "obstacles.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/obstacles.js"),
+    ),
+    (
         "frames.js",
         "text/javascript; charset=utf-8",
         include_bytes!("../../static/frames.js"),

@@ -235,6 +235,35 @@ test("viewer: every preset is accepted and drawn", async () => {
   assert.deepEqual(problems, []);
 });
 
+test("viewer: the spec's obstacles are drawn", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  const id = await createFromPreset(page, "drape-sphere");
+  assert.equal(await page.evaluate(() => window.telar.view.drawing.solids.length), 2);
+  const withSolids = await canvasStats(page, "obstacles-on.png");
+  // The same view with the obstacles left out: many fewer pixels drawn.
+  await page.evaluate(() => {
+    const d = window.telar.view.drawing;
+    d.hidden = d.solids;
+    d.solids = [];
+    window.telar.view.dirty = true;
+  });
+  await page.waitForTimeout(200);
+  const without = await canvasStats(page, "obstacles-off.png");
+  assert.ok(withSolids.lit > without.lit + 2000, `obstacles drawn: ${withSolids.lit} vs ${without.lit} pixels`);
+  await page.evaluate(() => {
+    const d = window.telar.view.drawing;
+    d.solids = d.hidden;
+    window.telar.view.dirty = true;
+  });
+  // Frames carry their time, which places a moving obstacle.
+  const t = await page.evaluate(() => window.telar.view.time);
+  assert.ok(t > 0, `frames carry their time: ${t}`);
+  await page.close();
+  await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
+  assert.deepEqual(problems, []);
+});
+
 test("viewer: frames drawn per second, 64 x 64 at 60 fps on 1024 x 768", async () => {
   const problems = [];
   const page = await newPage(problems);
