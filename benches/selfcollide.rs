@@ -77,11 +77,13 @@ fn main() {
             let per = |s: f64| 1e6 * s / t.steps as f64;
             println!(
                 "self-collision, 64 x 64, {steps} steps: hash build {:.1} us/step, query {:.1} us/step, \
-                 response {:.1} us/step; pairs {:.0} per step on average, {most} at most",
+                 response {:.1} us/step; pairs {:.0} per step on average, {most} at most; \
+                 {:.0} candidates looked at per step",
                 per(t.build_s),
                 per(t.query_s),
                 per(t.respond_s),
-                pairs as f64 / steps as f64
+                pairs as f64 / steps as f64,
+                t.candidates as f64 / t.steps as f64
             );
         }
     }

@@ -64,6 +64,8 @@ pub struct HashTimings {
     pub query_s: f64,
     /// Repulsion kick and safety projection, s.
     pub respond_s: f64,
+    /// Candidate pairs whose distance the query measured.
+    pub candidates: u64,
 }
 
 /// The self-collision stage and its buffers.
@@ -75,6 +77,9 @@ pub struct SelfCollision {
     joined: [bool; 25],
     /// Per particle: its bucket.
     bucket: Vec<u32>,
+    /// Per particle: its cell and position at the last build.
+    cells: Vec<[i64; 3]>,
+    pos: Vec<Vector3<f64>>,
     /// Per bucket: where its particles start in `sorted` (one more entry).
     start: Vec<u32>,
     sorted: Vec<u32>,
@@ -90,12 +95,18 @@ fn cell(x: Vector3<f64>, inv_h: f64) -> [i64; 3] {
     [0, 1, 2].map(|c| (x[c] * inv_h).floor() as i64)
 }
 
-/// The bucket of a cell in a table of `mask + 1` buckets.
+/// The bucket of a cell in a table of `mask + 1` buckets (a power of two):
+/// the cell's coordinates mixed (Teschner et al. 2003's primes), then
+/// Fibonacci hashing, whose high bits spread neighbouring cells evenly.
 fn hash(c: [i64; 3], mask: u64) -> u32 {
     let h = (c[0] as u64).wrapping_mul(73_856_093)
         ^ (c[1] as u64).wrapping_mul(19_349_663)
         ^ (c[2] as u64).wrapping_mul(83_492_791);
-    (h & mask) as u32
+    let bits = mask.count_ones();
+    if bits == 0 {
+        return 0;
+    }
+    (h.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as u32
 }
 
 impl SelfCollision {
@@ -114,6 +125,8 @@ impl SelfCollision {
             nx: mesh.nx,
             joined,
             bucket: vec![0; n],
+            cells: vec![[0; 3]; n],
+            pos: vec![Vector3::zeros(); n],
             start: vec![0; buckets + 1],
             sorted: vec![0; n],
             pairs: Vec::new(),
@@ -136,8 +149,11 @@ impl SelfCollision {
         let mask = (self.start.len() - 2) as u64;
         self.start.fill(0);
         for (p, x) in state.x.iter().enumerate() {
-            let b = hash(cell(x, inv_h), mask);
+            let c = cell(x, inv_h);
+            let b = hash(c, mask);
             self.bucket[p] = b;
+            self.cells[p] = c;
+            self.pos[p] = x;
             self.start[b as usize + 1] += 1;
         }
         for b in 1..self.start.len() {
@@ -156,17 +172,17 @@ impl SelfCollision {
         self.start[0] = 0;
     }
 
-    /// Every pair `p < q` no spring joins, closer than h, into `pairs`.
-    fn query(&mut self, state: &State) {
+    /// Every pair `p < q` no spring joins, closer than h at the last build,
+    /// into `pairs`.
+    fn query(&mut self) {
         let h = self.params.thickness;
-        let (inv_h, h2) = (1.0 / h, h * h);
+        let h2 = h * h;
         let mask = (self.start.len() - 2) as u64;
         self.pairs.clear();
-        let mut seen = [u32::MAX; 27];
         for p in 0..self.bucket.len() {
-            let xp = state.x.get(p);
-            let c = cell(xp, inv_h);
-            let mut n = 0;
+            let (xp, c) = (self.pos[p], self.cells[p]);
+            // Each particle is in one cell: a bucket met twice (cells that
+            // share it) yields each particle once, where its cell is visited.
             for d in 0..27i64 {
                 let near = [
                     c[0].wrapping_add(d % 3 - 1),
@@ -174,15 +190,15 @@ impl SelfCollision {
                     c[2].wrapping_add(d / 9 - 1),
                 ];
                 let b = hash(near, mask);
-                if seen[..n].contains(&b) {
-                    continue;
-                }
-                seen[n] = b;
-                n += 1;
                 let (lo, hi) = (self.start[b as usize], self.start[b as usize + 1]);
+                self.timings.candidates += u64::from(hi - lo);
                 for &q in &self.sorted[lo as usize..hi as usize] {
                     let q = q as usize;
-                    if q > p && (state.x.get(q) - xp).norm_squared() < h2 && !self.joined(p, q) {
+                    if q > p
+                        && self.cells[q] == near
+                        && (self.pos[q] - xp).norm_squared() < h2
+                        && !self.joined(p, q)
+                    {
                         self.pairs.push((p as u32, q as u32));
                     }
                 }
@@ -198,7 +214,7 @@ impl SelfCollision {
         let (h, k) = (self.params.thickness, self.params.stiffness);
         let mut fresh = self.clone();
         fresh.build(state);
-        fresh.query(state);
+        fresh.query();
         fresh
             .pairs
             .iter()
@@ -219,7 +235,7 @@ impl SelfCollision {
         let t0 = Instant::now();
         self.build(state);
         let t1 = Instant::now();
-        self.query(state);
+        self.query();
         let t2 = Instant::now();
         let (h, k) = (self.params.thickness, self.params.stiffness);
         for &(p, q) in &self.pairs {
@@ -336,7 +352,7 @@ mod tests {
             v: Field3::zeros(mesh.nx, mesh.ny),
         };
         sc.build(&state);
-        sc.query(&state);
+        sc.query();
         let mut brute = Vec::new();
         for p in 0..n {
             for q in p + 1..n {
