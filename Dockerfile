@@ -7,6 +7,8 @@ WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY .cargo .cargo
 COPY src src
+# Cargo.toml names the benchmarks; cargo reads their files' presence.
+COPY benches benches
 # Embedded in the binary: the viewer and the plots' font.
 COPY static static
 COPY assets assets
