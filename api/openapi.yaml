@@ -808,8 +808,8 @@ paths:
               schema:
                 type: string
               example: |
-                step,time,kinetic,elastic,gravitational,mechanical,dissipated_drag,dissipated_damper,wind_work,energy_balance,mean_separation,max_strain,force_internal_x,force_internal_y,force_internal_z,force_external_x,force_external_y,force_external_z,force_net_x,force_net_y,force_net_z,pin_reaction_x,pin_reaction_y,pin_reaction_z,wind_velocity_x,wind_velocity_y,wind_velocity_z
-                0,0,0,0,0,0,0,0,0,0,0.1,0,0,0,0,0,-2185.4,0,0,-2185.4,0,0,19.6,0,0,0,0
+                step,time,kinetic,elastic,gravitational,mechanical,dissipated_drag,dissipated_damper,wind_work,dissipated_limit,dissipated_tearing,energy_balance,mean_separation,max_strain,strain_p95,broken_springs,cg_iterations,force_internal_x,force_internal_y,force_internal_z,force_external_x,force_external_y,force_external_z,force_net_x,force_net_y,force_net_z,pin_reaction_x,pin_reaction_y,pin_reaction_z,wind_velocity_x,wind_velocity_y,wind_velocity_z
+                0,0,0,0,0,0,0,0,0,0,0,0,0.1,0,0,0,0,0,0,0,0,-2185.4,0,0,-2185.4,0,0,19.6,0,0,0,0
             application/json:
               schema:
                 type: object
@@ -1613,6 +1613,10 @@ components:
           description: Seed of the random generator (ChaCha8) that drives the gusts. 0 to 2^64 - 1.
           minimum: 0
           default: 0
+        strain_limit:
+          $ref: '#/components/schemas/StrainLimitSpec'
+        tearing:
+          $ref: '#/components/schemas/TearingSpec'
       example:
         version: 1
         grid: { nx: 15, ny: 15, spacing: 0.1, orientation: vertical }
@@ -1624,6 +1628,79 @@ components:
         integrator: { method: beeman, dt: 1.0e-5 }
         run: { duration: 0.5, record_interval: 0.01 }
         seed: 1
+
+    StrainLimitSpec:
+      type: object
+      description: |
+        Provot's (1995) deformation constraint. After each step every spring
+        longer than `(1 + tau) L0` is shortened back to that length by moving
+        its free ends (pinned or dragged ends stay; two free ends share it
+        half and half), in up to `iterations` sweeps; then the separating
+        velocity along each spring at its limit is removed. The correction
+        never adds mechanical energy; what it takes is the `dissipated_limit`
+        observable. Default: off.
+      additionalProperties: false
+      properties:
+        enabled:
+          type: boolean
+          description: Whether the limit acts (the block's presence turns it on).
+          default: true
+        structural:
+          type: number
+          description: Largest strain `tau` of the structural springs. Above 0, at most 10.
+          exclusiveMinimum: 0
+          maximum: 10
+          default: 0.1
+        shear:
+          type: number
+          description: Largest strain of the shear springs. Above 0, at most 10.
+          exclusiveMinimum: 0
+          maximum: 10
+          default: 0.1
+        bend:
+          type: number
+          description: Largest strain of the bend springs. Above 0, at most 10.
+          exclusiveMinimum: 0
+          maximum: 10
+          default: 0.1
+        iterations:
+          type: integer
+          description: Most sweeps over the springs per step, 1 to 1000 (forward and backward in turn; they stop early once no spring is over its limit).
+          minimum: 1
+          maximum: 1000
+          default: 30
+
+    TearingSpec:
+      type: object
+      description: |
+        Tearing: a spring whose strain `l / L0 - 1` passes its family's
+        threshold breaks until the session is reset. Broken springs leave the
+        forces and the observables; triangles with a broken edge leave the
+        render mesh (the stream's `topology` message). Default: off.
+      required: [strain]
+      additionalProperties: false
+      properties:
+        strain:
+          type: number
+          description: Breaking strain of every family unless overridden. Above 0, at most 100.
+          exclusiveMinimum: 0
+          maximum: 100
+          example: 0.5
+        structural:
+          type: number
+          description: Breaking strain of the structural springs instead of `strain`.
+          exclusiveMinimum: 0
+          maximum: 100
+        shear:
+          type: number
+          description: Breaking strain of the shear springs instead of `strain`.
+          exclusiveMinimum: 0
+          maximum: 100
+        bend:
+          type: number
+          description: Breaking strain of the bend springs instead of `strain`.
+          exclusiveMinimum: 0
+          maximum: 100
 
     GridSpec:
       type: object
@@ -1701,11 +1778,39 @@ components:
     WindSpec:
       type: object
       description: |
-        The viscous fluid: on each particle `F = k_f [n · (u - v)] n`, with
-        `k_f` the viscosity, `u` the fluid velocity, `v` the particle's
-        velocity and `n` the cloth's unit normal there. Default: no wind.
+        The fluid. `viscous` (the report's): on each particle
+        `F = k_f [n · (u - v)] n`, with `k_f` the viscosity, `u` the fluid
+        velocity, `v` the particle's velocity and `n` the cloth's unit normal
+        there. `aerodynamic`: on each triangle of area `A` and normal `n`,
+        with the relative wind `w = u - v_mean`, drag
+        `(rho/2) C_d A |n · w| w` and lift
+        `(rho/2) C_l A (n · w) / |w| (|w|² n - (n · w) w)`, a third to each
+        corner. Default: no wind.
       additionalProperties: false
       properties:
+        model:
+          type: string
+          enum: [viscous, aerodynamic]
+          default: viscous
+          description: Which wind model acts. With `aerodynamic`, `viscosity` must be 0.
+        air_density:
+          type: number
+          description: '`aerodynamic` only: air density `rho`, kg/m³. Above 0, at most 1000.'
+          exclusiveMinimum: 0
+          maximum: 1000
+          default: 1.2
+        drag_coefficient:
+          type: number
+          description: '`aerodynamic` only: drag coefficient `C_d`, 0 to 1000.'
+          minimum: 0
+          maximum: 1000
+          default: 1
+        lift_coefficient:
+          type: number
+          description: '`aerodynamic` only: lift coefficient `C_l`, 0 to 1000.'
+          minimum: 0
+          maximum: 1000
+          default: 1
         viscosity:
           type: number
           description: Viscosity `k_f`, kg/s. 0 or more; 0 means no wind force.
@@ -2054,9 +2159,13 @@ components:
           dissipated_drag: 9.37
           dissipated_damper: 0
           wind_work: 0
+          dissipated_limit: 0
+          dissipated_tearing: 0
           energy_balance: 0.0
           mean_separation: 0.1003
           max_strain: 0.0121
+          strain_p95: 0.0094
+          broken_springs: 0
           cg_iterations: 0
           force_internal: [0.0, 2150.2, 0.0]
           force_external: [0.0, -2181.1, 0.3]
@@ -2131,9 +2240,13 @@ components:
           dissipated_drag: 0
           dissipated_damper: 0
           wind_work: 0
+          dissipated_limit: 0
+          dissipated_tearing: 0
           energy_balance: 0
           mean_separation: 0.1
           max_strain: 0
+          strain_p95: 0
+          broken_springs: 0
           cg_iterations: 0
           force_internal: [0.0, 0.0, 0.0]
           force_external: [0.0, -9.8, 0.0]
@@ -2157,9 +2270,13 @@ components:
         - dissipated_drag
         - dissipated_damper
         - wind_work
+        - dissipated_limit
+        - dissipated_tearing
         - energy_balance
         - mean_separation
         - max_strain
+        - strain_p95
+        - broken_springs
         - cg_iterations
         - force_internal
         - force_external
@@ -2195,15 +2312,28 @@ components:
         wind_work:
           type: number
           description: Work done on the cloth by the wind so far, `∫ F_wind · v dt`, J.
+        dissipated_limit:
+          type: number
+          description: Mechanical energy taken by the strain limit's corrections so far, J (0 without `strain_limit`).
+        dissipated_tearing:
+          type: number
+          description: Elastic energy the springs held when they broke, so far, J (0 without `tearing`).
         energy_balance:
           type: number
-          description: mechanical + dissipated - wind work, J; stays zero (to the integrator's error) while the books balance. Drag handles and live pin changes move it.
+          description: mechanical + dissipated (drag, dampers, strain limit, tearing) - wind work, J; stays zero (to the integrator's error) while the books balance. Drag handles and live pin changes move it.
         mean_separation:
           type: number
           description: Mean current length of the structural springs, m.
         max_strain:
           type: number
-          description: Largest `l / L0 - 1` over all springs (dimensionless).
+          description: Largest `l / L0 - 1` over the intact springs (dimensionless).
+        strain_p95:
+          type: number
+          description: 95th percentile (nearest rank) of `l / L0 - 1` over the intact springs.
+        broken_springs:
+          type: integer
+          description: Springs broken so far (`tearing`); 0 without it.
+          minimum: 0
         cg_iterations:
           type: integer
           description: Conjugate gradient iterations of the last step (`implicit_euler`; 0 for the explicit methods).

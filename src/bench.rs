@@ -51,6 +51,8 @@ pub fn workload(n: u32, method: Method) -> ClothSpec {
         },
         run: RunSpec::default(),
         seed: 0,
+        strain_limit: None,
+        tearing: None,
     }
 }
 

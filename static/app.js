@@ -279,6 +279,11 @@ function onText(m) {
       telar.pinned = m.pinned;
       view.setPinned(m.pinned);
       break;
+    case "topology":
+      telar.triangles = m.triangles.length / 3;
+      telar.brokenSprings = m.broken_springs;
+      view.setTriangles(m.triangles);
+      break;
     case "ack":
     case "error":
       answer(m);

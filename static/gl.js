@@ -111,6 +111,28 @@ function softwareWebGL() {
   return /swiftshader|llvmpipe|software/i.test(String(name));
 }
 
+// The grid lines (edges along i or j, not the diagonals) of a triangle list
+// on rows of nx particles, each once.
+export function gridLines(tri, nx) {
+  const seen = new Set();
+  const out = [];
+  for (let t = 0; t < tri.length; t += 3) {
+    for (let e = 0; e < 3; e++) {
+      const a = tri[t + e];
+      const b = tri[t + ((e + 1) % 3)];
+      const lo = Math.min(a, b);
+      const hi = Math.max(a, b);
+      const d = hi - lo;
+      const along = (d === 1 && hi % nx !== 0) || d === nx;
+      if (along && !seen.has(lo * 4 + (d === 1 ? 0 : 1))) {
+        seen.add(lo * 4 + (d === 1 ? 0 : 1));
+        out.push(lo, hi);
+      }
+    }
+  }
+  return new Uint32Array(out);
+}
+
 export class ClothGL {
   constructor(canvas) {
     this.canvas = canvas;
@@ -135,19 +157,21 @@ export class ClothGL {
     // 16-bit indices where they reach every particle: less to fetch.
     const Index = n <= 65536 ? Uint16Array : Uint32Array;
     this.indexType = n <= 65536 ? gl.UNSIGNED_SHORT : gl.UNSIGNED_INT;
+    this.Index = Index;
     this.tri = new Index(triangles);
     this.positions = new Float32Array(3 * n);
     this.normals = new Float32Array(3 * n);
     this.strain = new Float32Array(n);
     this.pinnedFlags = new Float32Array(n);
-    const lines = [];
+    const grid = [];
     for (let j = 0; j < ny; j++) {
       for (let i = 0; i < nx; i++) {
         const k = j * nx + i;
-        if (i + 1 < nx) lines.push(k, k + 1);
-        if (j + 1 < ny) lines.push(k, k + nx);
+        if (i + 1 < nx) grid.push(k, k + 1);
+        if (j + 1 < ny) grid.push(k, k + nx);
       }
     }
+    const lines = new Uint32Array(grid);
     this.lineCount = lines.length;
     const buf = (target, data, usage) => {
       const b = gl.createBuffer();
@@ -188,11 +212,28 @@ export class ClothGL {
     attr(0, this.posBuf, 3);
     attr(1, this.pinBuf, 1);
     gl.vertexAttrib1f(1, 0);
-    this.lineBuf = buf(gl.ELEMENT_ARRAY_BUFFER, new Uint32Array(lines), gl.STATIC_DRAW);
+    this.lineBuf = buf(gl.ELEMENT_ARRAY_BUFFER, lines, gl.STATIC_DRAW);
     gl.bindVertexArray(null);
     this.buffers = [this.posBuf, this.normBuf, this.strainBuf, this.pinBuf, this.pinIdxBuf, this.triBuf, this.lineBuf];
     this.vaos = [this.meshVao, this.pointVao, this.pinVao, this.lineVao];
     this.setPinned([]);
+  }
+
+  // The cloth tore: draw only the triangles left (and the grid lines along
+  // their edges); normals follow, as they are summed over this.tri.
+  setTriangles(triangles) {
+    const gl = this.gl;
+    this.tri = new this.Index(triangles);
+    gl.bindVertexArray(this.meshVao);
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.triBuf);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, this.tri, gl.STATIC_DRAW);
+    const lines = gridLines(this.tri, this.nx);
+    this.lineCount = lines.length;
+    gl.bindVertexArray(this.lineVao);
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.lineBuf);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, lines, gl.STATIC_DRAW);
+    gl.bindVertexArray(null);
+    this.computeNormals();
   }
 
   setPinned(list) {

@@ -86,6 +86,12 @@ export class ClothView {
     this.dirty = true;
   }
 
+  // The cloth tore (or was mended): the triangles left, flat.
+  setTriangles(triangles) {
+    this.drawing.setTriangles(triangles);
+    this.dirty = true;
+  }
+
   // A frame as it arrives (views into the binary message, or null for a
   // field it lacks): kept here for picking and queued for drawing.
   update(pos, strain) {

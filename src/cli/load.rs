@@ -68,6 +68,7 @@ pub fn workload(n: u32, dt: f64) -> ClothSpec {
                 step: [0.2, 0.1, 0.3],
                 max: [2.0, 1.0, 4.0],
             }),
+            ..WindSpec::default()
         },
         pins: PinSpec {
             preset: PinPreset::TopEdge,
@@ -84,6 +85,8 @@ pub fn workload(n: u32, dt: f64) -> ClothSpec {
             ..RunSpec::default()
         },
         seed: 1,
+        strain_limit: None,
+        tearing: None,
     }
 }
 

@@ -33,6 +33,15 @@ impl Family {
         }
     }
 
+    /// Position of this family in per-family arrays `[structural, shear, bend]`.
+    pub fn index(self) -> usize {
+        match self {
+            Family::Structural => 0,
+            Family::Shear => 1,
+            Family::Bend => 2,
+        }
+    }
+
     /// This family's stiffness, N/m.
     pub fn stiffness(self, k: FamilyStiffness) -> f64 {
         match self {

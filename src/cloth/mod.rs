@@ -14,6 +14,8 @@ pub mod params;
 pub mod sim;
 pub mod spec;
 pub mod state;
+pub mod strain_limit;
+pub mod tearing;
 
 pub use observe::{Observables, Observer, RestDetector};
 pub use params::{Params, SpecError};

@@ -9,7 +9,7 @@ use std::collections::VecDeque;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::forces::wind;
+use super::forces::{aero, wind};
 use super::mesh::{Family, Mesh};
 use super::params::Rest;
 use super::sim::Simulation;
@@ -35,12 +35,21 @@ pub struct Observables {
     pub dissipated_damper: f64,
     /// Work done on the cloth by the wind so far, `int F_wind . v dt`.
     pub wind_work: f64,
+    /// Energy taken by the strain limit's corrections so far.
+    pub dissipated_limit: f64,
+    /// Elastic energy held by springs when they broke, so far (tearing).
+    pub dissipated_tearing: f64,
     /// mechanical + dissipated - wind work: constant (zero) if the books balance.
     pub energy_balance: f64,
     /// Mean current length of structural springs, m.
     pub mean_separation: f64,
-    /// Largest `l / L0 - 1` over all springs.
+    /// Largest `l / L0 - 1` over the intact springs.
     pub max_strain: f64,
+    /// 95th percentile of `l / L0 - 1` over the intact springs (nearest
+    /// rank: the smallest strain with at least 95% of them at or below it).
+    pub strain_p95: f64,
+    /// Springs broken so far (tearing).
+    pub broken_springs: u64,
     /// Conjugate gradient iterations of the last step (implicit Euler;
     /// 0 for the explicit methods).
     pub cg_iterations: u32,
@@ -69,9 +78,13 @@ impl Observables {
             "dissipated_drag",
             "dissipated_damper",
             "wind_work",
+            "dissipated_limit",
+            "dissipated_tearing",
             "energy_balance",
             "mean_separation",
             "max_strain",
+            "strain_p95",
+            "broken_springs",
             "cg_iterations",
         ]
         .iter()
@@ -103,9 +116,13 @@ impl Observables {
             self.dissipated_drag,
             self.dissipated_damper,
             self.wind_work,
+            self.dissipated_limit,
+            self.dissipated_tearing,
             self.energy_balance,
             self.mean_separation,
             self.max_strain,
+            self.strain_p95,
+            self.broken_springs as f64,
             f64::from(self.cg_iterations),
         ];
         for a in [
@@ -128,6 +145,8 @@ pub struct Observer {
     internal: Vec<Vector3<f64>>,
     normals: Field3,
     cells: wind::CellNormals,
+    strains: Vec<f64>,
+    aero_force: Field3,
 }
 
 impl Observer {
@@ -137,6 +156,8 @@ impl Observer {
             internal: vec![Vector3::zeros(); mesh.particles()],
             normals: Field3::zeros(mesh.nx, mesh.ny),
             cells: wind::CellNormals::new(mesh.nx, mesh.ny),
+            strains: Vec::with_capacity(mesh.springs.len()),
+            aero_force: Field3::zeros(mesh.nx, mesh.ny),
         }
     }
 
@@ -156,7 +177,8 @@ impl Observer {
         self.internal.fill(Vector3::zeros());
         let (mut elastic, mut structural_len, mut structural_n) = (0.0, 0.0, 0usize);
         let mut max_strain = f64::NEG_INFINITY;
-        for s in 0..sp.len() {
+        self.strains.clear();
+        for s in (0..sp.len()).filter(|&s| f.is_alive(s)) {
             let (a, b) = (sp.a[s] as usize, sp.b[s] as usize);
             let d = x.get(b) - x.get(a);
             let l = d.norm();
@@ -176,10 +198,18 @@ impl Observer {
                 structural_len += l;
                 structural_n += 1;
             }
-            max_strain = max_strain.max(l / sp.rest[s] - 1.0);
+            let strain = l / sp.rest[s] - 1.0;
+            max_strain = max_strain.max(strain);
+            self.strains.push(strain);
         }
-        if f.has_wind() {
+        let strain_p95 = percentile(&mut self.strains, 0.95);
+        if f.viscosity > 0.0 {
+            self.cells.dropped.clear();
+            self.cells.dropped.extend_from_slice(f.dropped_triangles());
             wind::compute_normals(x, &mut self.cells, &mut self.normals, mesh.ny.max(1));
+        }
+        if let Some(a) = &f.aero {
+            aero::gather(a, f.wind, &f.triangles, x, v, &mut self.aero_force);
         }
         let (mut kinetic, mut gravitational) = (0.0, 0.0);
         let (mut internal, mut external, mut reaction) =
@@ -187,7 +217,9 @@ impl Observer {
         for p in 0..mesh.particles() {
             let vp = v.get(p);
             let mut ext = f.gravity * f.mass - vp * f.damping;
-            if f.has_wind() {
+            if f.aero.is_some() {
+                ext += self.aero_force.get(p);
+            } else if f.has_wind() {
                 ext += wind::force_at(f.viscosity, f.wind, self.normals.get(p), vp);
             }
             if let Ok(n) = f.handles.binary_search_by_key(&p, |h| h.particle) {
@@ -205,7 +237,10 @@ impl Observer {
         }
         let ledger = sim.ledger();
         let mechanical = kinetic + elastic + gravitational;
-        let dissipated = ledger.dissipated_drag + ledger.dissipated_damper;
+        let dissipated = ledger.dissipated_drag
+            + ledger.dissipated_damper
+            + ledger.dissipated_limit
+            + ledger.dissipated_tearing;
         Observables {
             step: sim.step_index(),
             time: sim.time(),
@@ -216,13 +251,21 @@ impl Observer {
             dissipated_drag: ledger.dissipated_drag,
             dissipated_damper: ledger.dissipated_damper,
             wind_work: ledger.wind_work,
+            dissipated_limit: ledger.dissipated_limit,
+            dissipated_tearing: ledger.dissipated_tearing,
             energy_balance: mechanical + dissipated - ledger.wind_work,
             mean_separation: if structural_n > 0 {
                 structural_len / structural_n as f64
             } else {
                 0.0
             },
-            max_strain: if sp.is_empty() { 0.0 } else { max_strain },
+            max_strain: if self.strains.is_empty() {
+                0.0
+            } else {
+                max_strain
+            },
+            strain_p95,
+            broken_springs: sim.broken_springs() as u64,
             cg_iterations: sim.solver_iterations(),
             force_internal: internal.into(),
             force_external: external.into(),
@@ -231,6 +274,16 @@ impl Observer {
             wind_velocity: f.wind.into(),
         }
     }
+}
+
+/// The `q` quantile of `values` by nearest rank (0 when empty); reorders them.
+pub fn percentile(values: &mut [f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let rank = ((q * values.len() as f64).ceil() as usize).clamp(1, values.len());
+    let (_, v, _) = values.select_nth_unstable_by(rank - 1, f64::total_cmp);
+    *v
 }
 
 /// Detects rest: over a window of recorded frames the kinetic energy per

@@ -8,7 +8,10 @@ use std::fmt;
 
 use nalgebra::Vector3;
 
-use super::spec::{ClothSpec, GustSpec, Method, Orientation, PinPreset, SPEC_VERSION};
+use super::spec::{
+    ClothSpec, GustSpec, Method, Orientation, PinPreset, SPEC_VERSION, StrainLimitSpec,
+    TearingSpec, WindModelName, WindSpec,
+};
 
 /// Largest number of particles along one side of the grid.
 pub const MAX_SIDE: u32 = 2048;
@@ -123,6 +126,57 @@ pub struct Gusts {
     pub max: Vector3<f64>,
 }
 
+/// Largest strain limit `tau` of Provot's constraint.
+pub const MAX_TAU: f64 = 10.0;
+/// Most sweeps of the strain limit per step.
+pub const MAX_LIMIT_ITERATIONS: u32 = 1000;
+/// Largest breaking strain of tearing.
+pub const MAX_TEAR_STRAIN: f64 = 100.0;
+/// Default air density of the aerodynamic wind, kg/m³ (air at 20 °C).
+pub const DEFAULT_AIR_DENSITY: f64 = 1.2;
+/// Default drag coefficient of the aerodynamic wind (a flat plate face on
+/// has about 1.2).
+pub const DEFAULT_DRAG_COEFFICIENT: f64 = 1.0;
+/// Default lift coefficient of the aerodynamic wind.
+pub const DEFAULT_LIFT_COEFFICIENT: f64 = 1.0;
+/// Largest aerodynamic coefficient or air density accepted.
+pub const MAX_AERO: f64 = 1e3;
+
+/// Checked strain limit (Provot's deformation constraint).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StrainLimit {
+    /// Largest strain per family, `[structural, shear, bend]` (see `Family::index`).
+    pub tau: [f64; 3],
+    /// Most sweeps over the springs per step.
+    pub iterations: u32,
+}
+
+/// Checked tearing thresholds: breaking strain per family, `[structural,
+/// shear, bend]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tearing {
+    pub strain: [f64; 3],
+}
+
+/// Which wind model acts, with its constants.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum WindModel {
+    /// The report's `k_f [n . (u - v)] n` (its `k_f` is `Params::viscosity`).
+    #[default]
+    Viscous,
+    /// Per-triangle drag and lift (`forces::aero`).
+    Aerodynamic(Aero),
+}
+
+/// Constants of the aerodynamic wind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aero {
+    /// kg/m³.
+    pub air_density: f64,
+    pub drag: f64,
+    pub lift: f64,
+}
+
 /// Checked rest criterion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rest {
@@ -166,6 +220,12 @@ pub struct Params {
     pub rest: Rest,
     pub divergence_stretch: f64,
     pub seed: u64,
+    /// Provot's deformation constraint, when on.
+    pub strain_limit: Option<StrainLimit>,
+    /// Breaking strains, when tearing is on.
+    pub tearing: Option<Tearing>,
+    /// The wind model.
+    pub wind_model: WindModel,
 }
 
 impl Params {
@@ -253,6 +313,9 @@ impl Params {
         c.non_negative("wind.viscosity", w.viscosity);
         c.vector("wind.velocity", w.velocity);
         let gusts = w.gusts.as_ref().map(|gs| c.gusts(gs, w.velocity));
+        let wind_model = c.wind_model(w);
+        let strain_limit = spec.strain_limit.as_ref().and_then(|l| c.strain_limit(l));
+        let tearing = spec.tearing.as_ref().and_then(|t| c.tearing(t));
         c.positive("integrator.dt", spec.integrator.dt);
         let it = &spec.integrator;
         if !(it.cg_tolerance.is_finite() && it.cg_tolerance > 0.0 && it.cg_tolerance < 1.0) {
@@ -414,6 +477,9 @@ impl Params {
             },
             divergence_stretch: r.divergence_stretch,
             seed: spec.seed,
+            strain_limit,
+            tearing,
+            wind_model,
         })
     }
 }
@@ -737,6 +803,113 @@ impl Checker {
             step: Vector3::from(gs.step),
             max: Vector3::from(gs.max),
         })
+    }
+
+    /// A number in `(0, hi]`.
+    fn in_range(&mut self, field: &str, value: f64, hi: f64) {
+        if !value.is_finite() {
+            self.fail(field, format!("must be a finite number, got {value}"));
+        } else if value <= 0.0 || value > hi {
+            self.fail(
+                field,
+                format!("must be greater than 0 and at most {hi}, got {value}"),
+            );
+        }
+    }
+
+    fn strain_limit(&mut self, l: &StrainLimitSpec) -> Option<StrainLimit> {
+        let before = self.errors.len();
+        for (name, tau) in [
+            ("strain_limit.structural", l.structural),
+            ("strain_limit.shear", l.shear),
+            ("strain_limit.bend", l.bend),
+        ] {
+            self.in_range(name, tau, MAX_TAU);
+        }
+        self.int_range(
+            "strain_limit.iterations",
+            u64::from(l.iterations),
+            1,
+            u64::from(MAX_LIMIT_ITERATIONS),
+        );
+        (self.errors.len() == before && l.enabled).then_some(StrainLimit {
+            tau: [l.structural, l.shear, l.bend],
+            iterations: l.iterations,
+        })
+    }
+
+    fn tearing(&mut self, t: &TearingSpec) -> Option<Tearing> {
+        let before = self.errors.len();
+        self.in_range("tearing.strain", t.strain, MAX_TEAR_STRAIN);
+        let mut strain = [t.strain; 3];
+        for (n, (name, value)) in [
+            ("tearing.structural", t.structural),
+            ("tearing.shear", t.shear),
+            ("tearing.bend", t.bend),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if let Some(v) = value {
+                self.in_range(name, v, MAX_TEAR_STRAIN);
+                strain[n] = v;
+            }
+        }
+        (self.errors.len() == before).then_some(Tearing { strain })
+    }
+
+    fn wind_model(&mut self, w: &WindSpec) -> WindModel {
+        let aero_fields = [
+            ("wind.air_density", w.air_density),
+            ("wind.drag_coefficient", w.drag_coefficient),
+            ("wind.lift_coefficient", w.lift_coefficient),
+        ];
+        match w.model {
+            WindModelName::Viscous => {
+                for (name, value) in aero_fields {
+                    if value.is_some() {
+                        self.fail(
+                            name,
+                            "belongs to the aerodynamic model; set wind.model to \"aerodynamic\" or leave it out",
+                        );
+                    }
+                }
+                WindModel::Viscous
+            }
+            WindModelName::Aerodynamic => {
+                if w.viscosity != 0.0 {
+                    self.fail(
+                        "wind.viscosity",
+                        format!(
+                            "belongs to the viscous model and must be 0 (or left out) with wind.model = \"aerodynamic\", got {}",
+                            w.viscosity
+                        ),
+                    );
+                }
+                let air_density = w.air_density.unwrap_or(DEFAULT_AIR_DENSITY);
+                self.in_range("wind.air_density", air_density, MAX_AERO);
+                let drag = w.drag_coefficient.unwrap_or(DEFAULT_DRAG_COEFFICIENT);
+                let lift = w.lift_coefficient.unwrap_or(DEFAULT_LIFT_COEFFICIENT);
+                for (name, value) in [
+                    ("wind.drag_coefficient", drag),
+                    ("wind.lift_coefficient", lift),
+                ] {
+                    if !value.is_finite() {
+                        self.fail(name, format!("must be a finite number, got {value}"));
+                    } else if !(0.0..=MAX_AERO).contains(&value) {
+                        self.fail(
+                            name,
+                            format!("must be between 0 and {MAX_AERO}, got {value}"),
+                        );
+                    }
+                }
+                WindModel::Aerodynamic(Aero {
+                    air_density,
+                    drag,
+                    lift,
+                })
+            }
+        }
     }
 
     fn pins(&mut self, spec: &ClothSpec, nx: usize, ny: usize) -> Vec<usize> {

@@ -2,7 +2,8 @@
 //!
 //! [`Simulation::step`] reads as its stages: move the gusts, integrate one
 //! step, account the power of the dissipative and driving forces (which also
-//! checks that every velocity is finite). [`Simulation::advance`] runs many
+//! checks that every velocity is finite), then the corrections: Provot's
+//! strain limit and tearing, when on. [`Simulation::advance`] runs many
 //! steps on the simulation's own thread pool; all passes split by rows, so
 //! one or many threads give bit-identical results.
 
@@ -18,6 +19,8 @@ use super::observe::{Observables, Observer};
 use super::par::Split;
 use super::params::Params;
 use super::state::{Field3, State};
+use super::strain_limit::{Books, Correction, StrainLimiter};
+use super::tearing::Tearer;
 
 /// A run that went wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -40,6 +43,10 @@ pub struct Ledger {
     pub dissipated_drag: f64,
     pub dissipated_damper: f64,
     pub wind_work: f64,
+    /// Taken by the strain limit's corrections (`strain_limit`).
+    pub dissipated_limit: f64,
+    /// Held by springs when they broke (`tearing`).
+    pub dissipated_tearing: f64,
     /// Powers at the last step: drag, damper, wind (W), for the trapezoid rule.
     power: [f64; 3],
 }
@@ -91,6 +98,9 @@ pub struct Simulation {
     pinned: Vec<bool>,
     /// Whether the gust walk moves the wind.
     gusts_on: bool,
+    limiter: Option<StrainLimiter>,
+    last_correction: Option<Correction>,
+    tearer: Option<Tearer>,
 }
 
 impl Simulation {
@@ -123,6 +133,10 @@ impl Simulation {
         let gusts = params.gusts.map(|g| GustWalk::new(g, params.seed));
         let row_sums = vec![[0.0; 2]; mesh.ny];
         let pinned = mesh.pinned.clone();
+        let limiter = params
+            .strain_limit
+            .map(|l| StrainLimiter::new(l, mesh.nx, mesh.ny));
+        let tearer = params.tearing.map(|t| Tearer::new(t, &mesh));
         Simulation {
             params,
             mesh,
@@ -138,7 +152,31 @@ impl Simulation {
             power_dirty: true,
             pinned,
             gusts_on: true,
+            limiter,
+            last_correction: None,
+            tearer,
         }
+    }
+
+    /// What the strain limit did after the last step (None: it is off, or
+    /// no spring was over its limit).
+    pub fn last_correction(&self) -> Option<&Correction> {
+        self.last_correction.as_ref()
+    }
+
+    /// Springs broken so far (0 without tearing).
+    pub fn broken_springs(&self) -> usize {
+        self.tearer.as_ref().map_or(0, Tearer::broken)
+    }
+
+    /// Counts changes of the springs and triangles (tearing); 0 at the start.
+    pub fn topology_generation(&self) -> u64 {
+        self.forces.topology_generation
+    }
+
+    /// The triangles left (all of the mesh's without tearing).
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.forces.triangles
     }
 
     pub fn params(&self) -> &Params {
@@ -314,14 +352,53 @@ impl Simulation {
             &mut self.row_sums,
         );
         self.step += 1;
-        let power = self.power_from(filled)?;
+        // The aerodynamic force depends on every velocity: the integrator's
+        // row sums saw it at its own (predicted) velocities, so take it again.
+        let power = self.power_from(filled && self.forces.aero.is_none())?;
         let dt = self.params.dt;
         let l = &mut self.ledger;
         l.dissipated_drag += 0.5 * (l.power[0] + power[0]) * dt;
         l.dissipated_damper += 0.5 * (l.power[1] + power[1]) * dt;
         l.wind_work += 0.5 * (l.power[2] + power[2]) * dt;
         l.power = power;
+        self.correct();
         Ok(())
+    }
+
+    /// After a step: Provot's strain limit, then tearing. Either may change
+    /// the state or the forces; the integrator is told, and the powers of
+    /// the energy books are taken again at the next step.
+    fn correct(&mut self) {
+        let mut changed = false;
+        if let Some(limiter) = &mut self.limiter {
+            let books = Books {
+                mass: self.params.mass,
+                gravity: self.params.gravity,
+                x0: &self.mesh.x0,
+                pinned: &self.pinned,
+                alive: &self.forces.alive,
+            };
+            let dragged = self.forces.handles.iter().map(|h| h.particle);
+            let (x, v) = (&mut self.state.x, &mut self.state.v);
+            self.last_correction = limiter.apply(x, v, &self.mesh.springs, dragged, &books);
+            if let Some(c) = &self.last_correction {
+                self.ledger.dissipated_limit += c.removed();
+                changed = true;
+            }
+        }
+        if let Some(tearer) = &mut self.tearer {
+            let before = tearer.broken_energy();
+            if tearer.check(&self.state.x, &self.mesh, &mut self.forces) > 0 {
+                self.ledger.dissipated_tearing += tearer.broken_energy() - before;
+                changed = true;
+            }
+        }
+        if changed {
+            let dt = self.params.dt;
+            self.integrator
+                .state_corrected(&self.state, &mut self.forces, dt);
+            self.power_dirty = true;
+        }
     }
 
     /// Powers of drag, dampers and wind at the current state, W; fails if a
@@ -336,7 +413,7 @@ impl Simulation {
         let v = &self.state.v;
         if !filled {
             if self.forces.has_wind() {
-                self.forces.prepare(&self.state.x);
+                self.forces.prepare_at(&self.state.x, v);
             }
             let f = &self.forces;
             self.row_sums
@@ -356,7 +433,7 @@ impl Simulation {
         let mut damper_power = 0.0;
         if self.forces.damper > 0.0 {
             let (x, sp) = (&self.state.x, &self.mesh.springs);
-            for s in 0..sp.len() {
+            for s in (0..sp.len()).filter(|&s| self.forces.is_alive(s)) {
                 let (a, b) = (sp.a[s] as usize, sp.b[s] as usize);
                 let d = x.get(b) - x.get(a);
                 let rate = (v.get(b) - v.get(a)).dot(&d) / d.norm();
@@ -391,6 +468,7 @@ impl Simulation {
         if o.max_strain + 1.0 > limit || !o.max_strain.is_finite() {
             let (x, sp) = (&self.state.x, &self.mesh.springs);
             let worst = (0..sp.len())
+                .filter(|&s| self.forces.is_alive(s))
                 .max_by(|&s, &t| {
                     let ls =
                         (x.get(sp.b[s] as usize) - x.get(sp.a[s] as usize)).norm() / sp.rest[s];

@@ -47,6 +47,54 @@ pub struct ClothSpec {
     /// Seed of the random generator (gusts). Default 0.
     #[serde(default)]
     pub seed: u64,
+    /// Provot's deformation constraint (`cloth::strain_limit`). Default: off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_limit: Option<StrainLimitSpec>,
+    /// Springs break past a strain (`cloth::tearing`). Default: off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tearing: Option<TearingSpec>,
+}
+
+/// Provot's (1995) deformation constraint: after each step, a spring
+/// longer than `(1 + tau) L0` is shortened back to that length by moving
+/// its free ends, up to `iterations` sweeps over the springs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrainLimitSpec {
+    /// Default true (the block's presence turns the limit on).
+    #[serde(default = "default_true")]
+    pub enabled: bool,
+    /// Largest strain `tau` of structural springs. Default 0.1.
+    #[serde(default = "default_tau")]
+    pub structural: f64,
+    /// Largest strain of shear springs. Default 0.1.
+    #[serde(default = "default_tau")]
+    pub shear: f64,
+    /// Largest strain of bend springs. Default 0.1.
+    #[serde(default = "default_tau")]
+    pub bend: f64,
+    /// Most sweeps over the springs per step, 1 to 1000. Default 30 (what
+    /// Provot's two-corner test at K = 100 needs to stay within 10.5%).
+    #[serde(default = "default_limit_iterations")]
+    pub iterations: u32,
+}
+
+/// Tearing: a spring whose strain `l / L0 - 1` passes its family's
+/// threshold breaks for good (until a reset).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TearingSpec {
+    /// Breaking strain of every family unless overridden.
+    pub strain: f64,
+    /// Override for structural springs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub structural: Option<f64>,
+    /// Override for shear springs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear: Option<f64>,
+    /// Override for bend springs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bend: Option<f64>,
 }
 
 /// The rectangular particle grid.
@@ -101,10 +149,24 @@ pub struct SpringSpec {
     pub damper: f64,
 }
 
-/// The viscous fluid of the report: `F = k_f [n · (u - v)] n`.
+/// The fluid acting on the cloth: the report's viscous model,
+/// `F = k_f [n · (u - v)] n` per particle, or the aerodynamic one (drag and
+/// lift per triangle, `cloth::forces::aero`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WindSpec {
+    /// Which model. Default viscous.
+    #[serde(default, skip_serializing_if = "WindModelName::is_viscous")]
+    pub model: WindModelName,
+    /// Aerodynamic model: air density rho, kg/m³. Default 1.2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub air_density: Option<f64>,
+    /// Aerodynamic model: drag coefficient C_d. Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drag_coefficient: Option<f64>,
+    /// Aerodynamic model: lift coefficient C_l. Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lift_coefficient: Option<f64>,
     /// Viscosity k_f, kg/s. Default 0 (no wind force).
     #[serde(default)]
     pub viscosity: f64,
@@ -114,6 +176,24 @@ pub struct WindSpec {
     /// Gusts: a seeded random walk of the fluid velocity. Default: steady.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gusts: Option<GustSpec>,
+}
+
+/// The wind models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindModelName {
+    /// The report's: `k_f [n . (u - v)] n` per particle.
+    #[default]
+    Viscous,
+    /// Drag and lift per triangle on the relative wind.
+    Aerodynamic,
+}
+
+impl WindModelName {
+    /// Whether this is the default (viscous) model.
+    pub fn is_viscous(&self) -> bool {
+        *self == WindModelName::Viscous
+    }
 }
 
 /// Random-walk gusts (model.md section 3).
@@ -307,6 +387,15 @@ impl Default for RestSpec {
     }
 }
 
+fn default_true() -> bool {
+    true
+}
+fn default_tau() -> f64 {
+    0.1
+}
+fn default_limit_iterations() -> u32 {
+    30
+}
 fn default_mass() -> f64 {
     1.0
 }
@@ -378,6 +467,8 @@ impl ClothSpec {
             integrator: IntegratorSpec::default(),
             run: RunSpec::default(),
             seed: 1,
+            strain_limit: None,
+            tearing: None,
         }
     }
 }

@@ -227,7 +227,7 @@ fn error_message(e: &ApiError, id: Option<&Value>) -> Message {
 
 fn hello(session: &Session) -> Value {
     let live = session.live();
-    let triangles: Vec<u32> = session.triangles.iter().flatten().copied().collect();
+    let triangles: Vec<u32> = live.triangles.iter().flatten().copied().collect();
     json!({
         "type": "hello",
         "protocol": PROTOCOL,
@@ -237,6 +237,7 @@ fn hello(session: &Session) -> Value {
         "particles": session.particles(),
         "triangles": triangles,
         "pinned": live.pinned,
+        "broken_springs": live.broken_springs,
         "status": live.status,
         "step": live.step,
         "spec": session.spec,

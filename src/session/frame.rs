@@ -69,4 +69,12 @@ pub enum Event {
     Applied { op: String, step: u64 },
     /// The particles held fixed changed (flat indices `j * nx + i`).
     Pinned { pinned: Vec<usize>, step: u64 },
+    /// The cloth tore (or a reset mended it): the render mesh's triangles
+    /// now, flat (three particle indices each), and the springs broken so
+    /// far.
+    Topology {
+        triangles: Vec<u32>,
+        broken_springs: usize,
+        step: u64,
+    },
 }

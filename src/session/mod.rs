@@ -218,6 +218,13 @@ pub struct Live {
     pub reason: Option<String>,
     /// Flat indices of the particles held fixed.
     pub pinned: Vec<usize>,
+    /// The render mesh's triangles now (fewer once the cloth tears); sent
+    /// in a stream's `hello`, not in REST views.
+    #[serde(skip)]
+    pub triangles: Vec<[u32; 3]>,
+    /// Springs broken so far (REST views have it in `latest`).
+    #[serde(skip)]
+    pub broken_springs: usize,
 }
 
 /// One session: its fixed facts and handles to its worker.
@@ -230,7 +237,6 @@ pub struct Session {
     pub fps: f64,
     pub nx: usize,
     pub ny: usize,
-    pub triangles: Vec<[u32; 3]>,
     /// Where its recording goes, if it records.
     pub recording: Option<PathBuf>,
     commands: SyncSender<Command>,

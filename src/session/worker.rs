@@ -41,9 +41,12 @@ pub(super) fn start(
         latest: None,
         reason: None,
         pinned,
+        triangles: Vec::new(),
+        broken_springs: 0,
     }));
     let stop = Arc::new(AtomicBool::new(false));
     let mesh = crate::cloth::mesh::Mesh::new(&params);
+    lock(&live).triangles.clone_from(&mesh.triangles);
     let session = Arc::new(Session {
         id: id.clone(),
         spec: req.spec.clone(),
@@ -52,7 +55,6 @@ pub(super) fn start(
         fps: req.fps,
         nx: params.nx,
         ny: params.ny,
-        triangles: mesh.triangles.clone(),
         recording: recording.clone(),
         commands: tx,
         frames: frame_rx,
@@ -84,6 +86,7 @@ pub(super) fn start(
         status: Status::Running,
         seq: 0,
         rest,
+        topology: 0,
     };
     let handle = std::thread::Builder::new()
         .name(format!("telar-{id}"))
@@ -118,6 +121,8 @@ struct Worker {
     recording: Option<PathBuf>,
     status: Status,
     seq: u64,
+    /// The simulation's topology generation clients last heard of.
+    topology: u64,
     /// Rest detection for batch sessions that do not record (a recorder
     /// has its own).
     rest: RestDetector,
@@ -229,6 +234,9 @@ impl Worker {
     /// Build and publish a frame of the current state (and record it).
     /// Returns whether the cloth is at rest (batch recordings only).
     fn publish(&mut self) -> bool {
+        if self.sim.topology_generation() != self.topology {
+            self.publish_topology();
+        }
         let mut at_rest = false;
         let (o, strain): (_, Vec<f32>) = match &mut self.recorder {
             Some(r) => match r.record(&self.sim) {
@@ -450,6 +458,24 @@ impl Worker {
             }
         }
         Ok(())
+    }
+
+    /// Tell clients the triangles left after a tear (or a reset).
+    fn publish_topology(&mut self) {
+        self.topology = self.sim.topology_generation();
+        let triangles = self.sim.triangles().to_vec();
+        let broken_springs = self.sim.broken_springs();
+        let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
+        {
+            let mut live = lock(&self.live);
+            live.triangles = triangles;
+            live.broken_springs = broken_springs;
+        }
+        let _ = self.events.send(Event::Topology {
+            triangles: flat,
+            broken_springs,
+            step: self.sim.step_index(),
+        });
     }
 
     fn publish_pins(&mut self) {

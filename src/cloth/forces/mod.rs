@@ -5,10 +5,12 @@
 //! particles) is the acceleration. Everything a row needs that depends on
 //! all positions (the surface normals) is prepared once per evaluation.
 
+pub mod aero;
 pub mod drag;
 pub mod gravity;
 pub mod gusts;
 pub mod springs;
+pub mod torn;
 pub mod wind;
 
 use nalgebra::Vector3;
@@ -16,7 +18,7 @@ use rayon::prelude::*;
 
 use super::mesh::Mesh;
 use super::par::Split;
-use super::params::Params;
+use super::params::{Aero, Params, WindModel};
 use super::state::{Field3, split_row_mut};
 
 /// The force field: everything needed to turn (x, v) into accelerations.
@@ -47,6 +49,16 @@ pub struct ForceModel {
     scratch: Vec<f64>,
     /// Particles being dragged toward a target, sorted by particle.
     pub handles: Vec<Handle>,
+    /// The aerodynamic wind's constants, when that is the model.
+    pub aero: Option<Aero>,
+    /// Per-particle aerodynamic force at the last [`ForceModel::prepare_at`], N.
+    aero_force: Field3,
+    /// Broken springs, sorted by near end (see `torn`).
+    pub torn: Vec<torn::TornSpring>,
+    /// Per spring of the mesh's list: false once broken (empty: none broken).
+    pub alive: Vec<bool>,
+    /// Counts changes of `torn`, `alive` and `triangles`.
+    pub topology_generation: u64,
 }
 
 /// A drag handle: a critically damped spring from a particle to a target
@@ -88,18 +100,60 @@ impl ForceModel {
             forward,
             scratch,
             handles: Vec::new(),
+            aero: match p.wind_model {
+                WindModel::Viscous => None,
+                WindModel::Aerodynamic(a) => Some(a),
+            },
+            aero_force: Field3::zeros(mesh.nx, mesh.ny),
+            torn: Vec::new(),
+            alive: Vec::new(),
+            topology_generation: 0,
         }
+    }
+
+    /// Whether an evaluation needs every particle's velocity before it
+    /// starts (spring dampers, the aerodynamic wind), not only its row's.
+    pub fn needs_all_velocities(&self) -> bool {
+        self.damper > 0.0 || self.aero.is_some()
+    }
+
+    /// Whether spring `s` of the mesh's list is intact.
+    pub fn is_alive(&self, s: usize) -> bool {
+        self.alive.get(s).copied().unwrap_or(true)
+    }
+
+    /// Mark which triangles are gone (per triangle of the mesh's list,
+    /// true = dropped): they no longer count for the normals.
+    pub fn drop_triangles(&mut self, dropped: &[bool]) {
+        self.cells.dropped.clear();
+        self.cells.dropped.extend_from_slice(dropped);
+    }
+
+    /// The triangles dropped so far (see [`Self::drop_triangles`]).
+    pub fn dropped_triangles(&self) -> &[bool] {
+        &self.cells.dropped
     }
 
     /// Whether the wind force is on.
     pub fn has_wind(&self) -> bool {
-        self.viscosity > 0.0
+        self.viscosity > 0.0 || self.aero.is_some()
     }
 
     /// Compute what depends on all positions (normals) for evaluations at `x`.
+    /// Enough unless [`Self::needs_all_velocities`]; then use
+    /// [`Self::prepare_at`].
     pub fn prepare(&mut self, x: &Field3) {
-        if self.has_wind() {
+        if self.viscosity > 0.0 {
             wind::compute_normals(x, &mut self.cells, &mut self.normals, self.split.rows);
+        }
+    }
+
+    /// [`Self::prepare`], and what depends on all velocities too (the
+    /// aerodynamic force per particle), for evaluations at `(x, v)`.
+    pub fn prepare_at(&mut self, x: &Field3, v: &Field3) {
+        self.prepare(x);
+        if let Some(aero) = &self.aero {
+            aero::gather(aero, self.wind, &self.triangles, x, v, &mut self.aero_force);
         }
     }
 
@@ -142,7 +196,13 @@ impl ForceModel {
     /// Start a block of rows at `j0` (see `springs`). Then call
     /// [`Self::accel_row`] for rows `j0, j0 + 1, ...` in order.
     pub fn begin_block(&self, j0: usize, x: &Field3, v: Option<&Field3>, scratch: &mut [f64]) {
-        springs::begin_block(j0, x, self.damper_with(v), &self.forward, scratch);
+        let damper = self.damper_with(v);
+        springs::begin_block(j0, x, damper, &self.forward, scratch);
+        if !self.torn.is_empty() {
+            for r in j0.saturating_sub(self.forward.halo)..j0 {
+                torn::cancel_row(&self.torn, r, x, damper, &self.forward, scratch, false, j0);
+            }
+        }
     }
 
     /// Acceleration of row `r` into `a`, the drag and wind acting on the
@@ -162,13 +222,24 @@ impl ForceModel {
         let fs = &self.forward;
         springs::open_row(fs, r + fs.halo, scratch);
         springs::row_springs(r, x, self.damper_with(v), fs, scratch, true, 0);
+        if !self.torn.is_empty() {
+            torn::cancel_row(&self.torn, r, x, self.damper_with(v), fs, scratch, true, 0);
+        }
         let [ax, ay, az] = a;
         let g = [self.gravity.x, self.gravity.y, self.gravity.z];
         gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
         if self.damping > 0.0 {
             drag::add_row(self.damping, v_row, [&mut *ax, &mut *ay, &mut *az]);
         }
-        if self.has_wind() {
+        if self.aero.is_some() {
+            let [fx, fy, fz] = self.aero_force.row(r);
+            for (c, f) in [&mut *ax, &mut *ay, &mut *az].into_iter().zip([fx, fy, fz]) {
+                for (ci, fi) in c.iter_mut().zip(f) {
+                    *ci += fi;
+                }
+            }
+        }
+        if self.viscosity > 0.0 {
             let n = self.normals.row(r);
             wind::add_row(
                 self.viscosity,
@@ -200,7 +271,8 @@ impl ForceModel {
 
     /// Per-row power sums at velocities `v` (row `j`): `[sum |v|^2, sum over
     /// free particles of F_wind . v]`, the latter with the normals of the last
-    /// [`Self::prepare`]. Drag power is `c` times the first.
+    /// [`Self::prepare`] (the aerodynamic force of the last
+    /// [`Self::prepare_at`]). Drag power is `c` times the first.
     pub fn row_power(&self, j: usize, v: [&[f64]; 3]) -> [f64; 2] {
         let [vx, vy, vz] = v;
         let nx = vx.len();
@@ -209,7 +281,15 @@ impl ForceModel {
             v2 += vx[m] * vx[m] + vy[m] * vy[m] + vz[m] * vz[m];
         }
         let mut wind_power = 0.0;
-        if self.has_wind() {
+        if self.aero.is_some() {
+            let [fx, fy, fz] = self.aero_force.row(j);
+            let inv = &self.inv_mass[j * nx..(j + 1) * nx];
+            for m in 0..nx {
+                if inv[m] > 0.0 {
+                    wind_power += fx[m] * vx[m] + fy[m] * vy[m] + fz[m] * vz[m];
+                }
+            }
+        } else if self.has_wind() {
             let n = self.normals.row(j);
             let inv = &self.inv_mass[j * nx..(j + 1) * nx];
             for m in 0..nx {
@@ -242,7 +322,7 @@ impl ForceModel {
 
     /// Accelerations of every particle at `(x, v)` into `a`.
     pub fn accelerations(&mut self, x: &Field3, v: &Field3, a: &mut Field3) {
-        self.prepare(x);
+        self.prepare_at(x, v);
         let block = self.split.rows * x.row_len();
         let mut scratch = std::mem::take(&mut self.scratch);
         let this = &*self;
@@ -267,7 +347,7 @@ impl ForceModel {
     ) where
         F: Fn(usize, &[f64], &mut [f64]) + Sync,
     {
-        self.prepare(x);
+        self.prepare_at(x, v);
         let block = self.split.rows * x.row_len();
         let mut scratch = std::mem::take(&mut self.scratch);
         let this = &*self;

@@ -105,6 +105,16 @@ pub fn accumulated<'s>(fs: &ForwardStencil, row: usize, scratch: &'s [f64]) -> [
     [x, y, z]
 }
 
+/// The accumulator of `row` (in the ring), to add to or take from.
+pub fn accumulator_mut<'s>(
+    fs: &ForwardStencil,
+    row: usize,
+    scratch: &'s mut [f64],
+) -> [&'s mut [f64]; 3] {
+    let at = fs.slot(row);
+    three(&mut scratch[at..at + 3 * fs.nx], fs.nx)
+}
+
 /// Every spring that starts in row `r` with `dj >= min_dj`: its force added
 /// to the near end's accumulator (if `near`) and subtracted from the far
 /// end's. Rows go in order; `open_row(r + halo)` must come first.

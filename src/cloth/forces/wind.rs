@@ -19,6 +19,9 @@ use crate::cloth::state::{Field3, split_row_mut};
 pub struct CellNormals {
     t1: Field3,
     t2: Field3,
+    /// Per triangle of the mesh's list (two per cell, row by row): torn
+    /// away, so it adds nothing to the normals. Empty: none.
+    pub dropped: Vec<bool>,
 }
 
 impl CellNormals {
@@ -26,6 +29,7 @@ impl CellNormals {
         Self {
             t1: Field3::zeros(nx, ny),
             t2: Field3::zeros(nx, ny),
+            dropped: Vec::new(),
         }
     }
 }
@@ -59,6 +63,8 @@ pub fn compute_normals(x: &Field3, cells: &mut CellNormals, normals: &mut Field3
     let len = x.row_len();
     let at = |row: [&[f64]; 3], i: usize| [row[0][i], row[1][i], row[2][i]];
     // Triangle normals, cell row by cell row.
+    let dropped = &cells.dropped;
+    let gone = |t: usize| dropped.get(t).copied().unwrap_or(false);
     cells
         .t1
         .flat_mut()
@@ -75,8 +81,17 @@ pub fn compute_normals(x: &Field3, cells: &mut CellNormals, normals: &mut Field3
             let [bx, by, bz] = split_row_mut(b2, nx);
             for i in 0..nx.saturating_sub(1) {
                 let (p00, p10, p01, p11) = (at(r0, i), at(r0, i + 1), at(r1, i), at(r1, i + 1));
-                let n1 = unit_normal(p00, p01, p11);
-                let n2 = unit_normal(p00, p11, p10);
+                let t = 2 * (j * (nx - 1) + i);
+                let n1 = if gone(t) {
+                    [0.0; 3]
+                } else {
+                    unit_normal(p00, p01, p11)
+                };
+                let n2 = if gone(t + 1) {
+                    [0.0; 3]
+                } else {
+                    unit_normal(p00, p11, p10)
+                };
                 (ax[i], ay[i], az[i]) = (n1[0], n1[1], n1[2]);
                 (bx[i], by[i], bz[i]) = (n2[0], n2[1], n2[2]);
             }

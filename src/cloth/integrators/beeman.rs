@@ -88,6 +88,14 @@ impl Beeman {
         forces.accelerations(&self.x_next, &self.v_pred, &mut self.a_prev);
         let blocks = s.x.ny().div_ceil(forces.split.rows);
         self.rows.resize(blocks * 2 * s.x.row_len(), 0.0);
+        self.predict(s, forces, dt);
+        self.started = true;
+    }
+
+    /// The prediction of the coming step from the state and `a`, `a_prev`.
+    fn predict(&mut self, s: &State, forces: &ForceModel, dt: f64) {
+        let chunk = forces.split.elems;
+        let (x, v) = (s.x.flat(), s.v.flat());
         let (a, ap) = (self.a.flat(), self.a_prev.flat());
         zip2_mut(chunk, &mut self.x_next, &mut self.v_pred, |o, xn, vp| {
             for m in 0..xn.len() {
@@ -96,7 +104,6 @@ impl Beeman {
                 vp[m] = predict_v(vi, ai, api, dt);
             }
         });
-        self.started = true;
     }
 }
 
@@ -166,7 +173,7 @@ impl Beeman {
         std::mem::swap(&mut self.a, &mut self.a_prev);
     }
 
-    /// One step with spring dampers, which read the predicted velocities of
+    /// One step with spring dampers (or the aerodynamic wind), which read the predicted velocities of
     /// neighbouring rows: those are stored (`v_pred`), and the pass writes
     /// the next step's into `v_pred_next`.
     fn pass_with_dampers(
@@ -176,7 +183,7 @@ impl Beeman {
         dt: f64,
         row_power: &mut [[f64; 2]],
     ) {
-        forces.prepare(&self.x_next);
+        forces.prepare_at(&self.x_next, &self.v_pred);
         let mut scratch = forces.take_scratch();
         let f = &*forces;
         let (nx, len, rows) = (s.x.nx(), s.x.row_len(), f.split.rows);
@@ -251,6 +258,19 @@ impl Integrator for Beeman {
         self.started = false;
     }
 
+    /// After a correction of the state (strain limit): `a(t-dt)` was
+    /// evaluated at the previous step's state, which the correction did not
+    /// touch, so it stays as history; `a(t)` was evaluated at the
+    /// uncorrected positions, so it is evaluated again at the corrected
+    /// state (one force evaluation), and the prediction made again.
+    fn state_corrected(&mut self, s: &State, forces: &mut ForceModel, dt: f64) {
+        if !self.started {
+            return;
+        }
+        forces.accelerations(&s.x, &s.v, &mut self.a);
+        self.predict(s, forces, dt);
+    }
+
     fn step(
         &mut self,
         s: &mut State,
@@ -261,7 +281,7 @@ impl Integrator for Beeman {
         if !self.started {
             self.bootstrap(s, forces, dt);
         }
-        if forces.damper > 0.0 {
+        if forces.needs_all_velocities() {
             self.pass_with_dampers(s, forces, dt, row_power);
         } else {
             self.pass(s, forces, dt, row_power);

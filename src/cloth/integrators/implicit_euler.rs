@@ -57,8 +57,11 @@ use crate::cloth::state::{Field3, State};
 pub struct ImplicitEuler {
     tolerance: f64,
     max_iterations: u32,
-    /// Built on the first step from the force model's stencil.
+    /// Built on the first step from the force model's stencil, less the
+    /// broken springs; built again when they change.
     springs: Option<Springs>,
+    /// The force model's `topology_generation` the spring list is of.
+    generation: u64,
     jac: SpringJacobian,
     cg: Cg,
     acc: Field3,
@@ -81,6 +84,7 @@ impl ImplicitEuler {
             tolerance,
             max_iterations,
             springs: None,
+            generation: 0,
             jac: SpringJacobian::default(),
             cg: Cg::default(),
             acc: Field3::zeros(nx, ny),
@@ -96,6 +100,19 @@ impl ImplicitEuler {
             iterations: 0,
         }
     }
+}
+
+/// The springs of `all` whose `alive` entry is true.
+fn intact(all: &Springs, alive: &[bool]) -> Springs {
+    let mut out = Springs::default();
+    for s in (0..all.len()).filter(|&s| alive[s]) {
+        out.a.push(all.a[s]);
+        out.b.push(all.b[s]);
+        out.rest.push(all.rest[s]);
+        out.k.push(all.k[s]);
+        out.family.push(all.family[s]);
+    }
+    out
 }
 
 impl Integrator for ImplicitEuler {
@@ -119,9 +136,18 @@ impl Integrator for ImplicitEuler {
         _row_power: &mut [[f64; 2]],
     ) -> bool {
         let (nx, ny) = (s.x.nx(), s.x.ny());
-        let springs: &Springs = self
-            .springs
-            .get_or_insert_with(|| springs_of(&forces.forward.terms, nx, ny));
+        if self.generation != forces.topology_generation {
+            self.springs = None;
+            self.generation = forces.topology_generation;
+        }
+        let springs: &Springs = self.springs.get_or_insert_with(|| {
+            let all = springs_of(&forces.forward.terms, nx, ny);
+            if forces.alive.is_empty() {
+                all
+            } else {
+                intact(&all, &forces.alive)
+            }
+        });
         // f0 = m a at (x0, v0); this also prepares the normals at x0.
         forces.accelerations(&s.x, &s.v, &mut self.acc);
         let m = forces.mass;

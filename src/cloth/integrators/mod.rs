@@ -46,6 +46,12 @@ pub trait Integrator: Send + std::fmt::Debug {
     ) -> bool;
     /// Forget any history; the next step starts afresh from the state.
     fn reset(&mut self);
+    /// The state was corrected after a step (Provot's strain limit moved
+    /// positions and velocities). By default the history is forgotten, as
+    /// by [`Integrator::reset`]; a method may instead repair it.
+    fn state_corrected(&mut self, _state: &State, _forces: &mut ForceModel, _dt: f64) {
+        self.reset();
+    }
     /// Linear solver iterations of the last step (0 for explicit methods).
     fn solver_iterations(&self) -> u32 {
         0
