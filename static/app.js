@@ -283,6 +283,7 @@ function onText(m) {
       telar.triangles = m.triangles.length / 3;
       telar.brokenSprings = m.broken_springs;
       view.setTriangles(m.triangles);
+      telar.drawnTriangles = view.drawing.tri.length / 3;
       break;
     case "ack":
     case "error":

@@ -292,6 +292,54 @@ fn cases() -> Vec<Case> {
             &["invalid value", "u32"],
             changed(|s| s["grid"]["nx"] = json!(5_000_000_000_u64)),
         ),
+        case(
+            "a strain limit of 0",
+            "strain_limit.shear",
+            &["greater than 0", "at most 10"],
+            changed(|s| s["strain_limit"] = json!({ "shear": 0.0 })),
+        ),
+        case(
+            "a strain limit with no sweeps",
+            "strain_limit.iterations",
+            &["between 1 and 1000", "got 0"],
+            changed(|s| s["strain_limit"] = json!({ "iterations": 0 })),
+        ),
+        case(
+            "a breaking strain past its bound",
+            "tearing.bend",
+            &["at most 100", "got 500"],
+            changed(|s| s["tearing"] = json!({ "strain": 0.5, "bend": 500.0 })),
+        ),
+        case(
+            "tearing without its strain",
+            "tearing.strain",
+            &["required"],
+            changed(|s| s["tearing"] = json!({ "shear": 0.5 })),
+        ),
+        case(
+            "an unknown wind model",
+            "wind.model",
+            &["unknown variant", "turbulent"],
+            changed(|s| s["wind"] = json!({ "model": "turbulent" })),
+        ),
+        case(
+            "aerodynamic wind with a viscosity",
+            "wind.viscosity",
+            &["viscous model", "aerodynamic"],
+            changed(|s| s["wind"] = json!({ "model": "aerodynamic", "viscosity": 0.5 })),
+        ),
+        case(
+            "an air density on the viscous model",
+            "wind.air_density",
+            &["aerodynamic model"],
+            changed(|s| s["wind"] = json!({ "viscosity": 0.5, "air_density": 1.2 })),
+        ),
+        case(
+            "a negative drag coefficient",
+            "wind.drag_coefficient",
+            &["between 0 and 1000", "-1"],
+            changed(|s| s["wind"] = json!({ "model": "aerodynamic", "drag_coefficient": -1.0 })),
+        ),
     ]
 }
 

@@ -7,8 +7,8 @@ use common::{sim, with_method};
 use telar::cloth::spec::{ClothSpec, Method, PinPreset, StrainLimitSpec};
 
 /// Strain above the limit that the test accepts: what 30 sweeps leave
-/// (measured: at most 0.0035 here; 10 sweeps leave 0.013, 100 sweeps 0.0005).
-const TOLERANCE: f64 = 0.01;
+/// (measured on this cloth: at most 0.0004).
+const TOLERANCE: f64 = 0.005;
 
 /// Provot's test: a square cloth hung by its two top corners, soft
 /// (K = 100 N/m, 1 kg particles), falling from horizontal, with some drag.
@@ -21,7 +21,7 @@ fn two_corners(limit: bool, method: Method, dt: f64, duration: f64) -> ClothSpec
     s.damping = 1.0;
     s.pins.preset = PinPreset::TopCorners;
     s.run.duration = duration;
-    s.strain_limit = limit.then(|| StrainLimitSpec {
+    s.strain_limit = limit.then_some(StrainLimitSpec {
         enabled: true,
         structural: 0.1,
         shear: 0.1,

@@ -73,8 +73,9 @@ pub struct StrainLimitSpec {
     /// Largest strain of bend springs. Default 0.1.
     #[serde(default = "default_tau")]
     pub bend: f64,
-    /// Most sweeps over the springs per step, 1 to 1000. Default 30 (what
-    /// Provot's two-corner test at K = 100 needs to stay within 10.5%).
+    /// Most sweeps over the springs per step (of positions, then of
+    /// velocities), 1 to 1000. Default 30: Provot's two-corner test at
+    /// K = 100 on 8 x 8 then stays within 10.04%.
     #[serde(default = "default_limit_iterations")]
     pub iterations: u32,
 }

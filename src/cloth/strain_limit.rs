@@ -15,7 +15,8 @@
 //! `iterations` times, stopping early once no spring is over its limit.
 //!
 //! **Velocities.** Provot moves positions only. Here, for every spring at
-//! its limit after the sweeps, the component of the ends' relative
+//! its limit after the sweeps, in as many sweeps again (forward and
+//! backward, until none is left), the component of the ends' relative
 //! velocity along the spring that would stretch it further (separating,
 //! `(v_b - v_a) . u > 0`) is removed by an impulse along the spring shared
 //! as the positions were: a perfectly inelastic collision along the spring.
@@ -49,6 +50,11 @@ use super::state::Field3;
 /// Springs at `(1 + tau) L0 (1 - AT_LIMIT)` or longer count as at their
 /// limit for the velocity correction.
 const AT_LIMIT: f64 = 1e-9;
+/// Sweeps end once no spring is over its limit by more than this fraction
+/// of it (rounding leaves some at a few ulps over)...
+const SETTLED_STRAIN: f64 = 1e-12;
+/// ... and no separating rate along a spring at its limit is above this, m/s.
+const SETTLED_RATE: f64 = 1e-12;
 /// Halvings of the position correction tried before it is dropped.
 const HALVINGS: u32 = 8;
 /// Relative margin by which the books end below where they were when the
@@ -174,7 +180,11 @@ impl StrainLimiter {
                 break;
             }
         }
-        self.stop_separating(x, v, springs, books);
+        for sweep in 0..self.limit.iterations {
+            if !self.stop_separating(x, v, springs, books, sweep % 2 == 1) {
+                break;
+            }
+        }
         // The books: take any energy the move added from the kinetic energy,
         // or move less.
         self.x_full.copy_from(x);
@@ -258,7 +268,7 @@ impl StrainLimiter {
             };
             let max = self.max_length(springs, s);
             if l > max {
-                n += 1;
+                n += usize::from(l > max * (1.0 + SETTLED_STRAIN));
                 let shift = d * ((l - max) / l);
                 x.set(a, x.get(a) + shift * wa);
                 x.set(b, x.get(b) - shift * wb);
@@ -267,9 +277,20 @@ impl StrainLimiter {
         n
     }
 
-    /// Remove the separating velocity along every spring at its limit.
-    fn stop_separating(&self, x: &Field3, v: &mut Field3, springs: &Springs, books: &Books) {
-        for s in 0..springs.len() {
+    /// Remove the separating velocity along every spring at its limit, in
+    /// one sweep (forward or `backward`); true if any was removed.
+    fn stop_separating(
+        &self,
+        x: &Field3,
+        v: &mut Field3,
+        springs: &Springs,
+        books: &Books,
+        backward: bool,
+    ) -> bool {
+        let mut any = false;
+        let count = springs.len();
+        for k in 0..count {
+            let s = if backward { count - 1 - k } else { k };
             let Some(Movable {
                 a,
                 b,
@@ -288,8 +309,10 @@ impl StrainLimiter {
             if rate > 0.0 {
                 v.set(a, v.get(a) + u * (rate * wa));
                 v.set(b, v.get(b) - u * (rate * wb));
+                any |= rate > SETTLED_RATE;
             }
         }
+        any
     }
 }
 

@@ -429,6 +429,12 @@ impl Worker {
                         message: format!("must be between 0 and 1e6 kg/s, got {k}"),
                     });
                 }
+                if self.sim.forces().aero.is_some() && viscosity.is_some_and(|k| k > 0.0) {
+                    return Err(SessionError::Invalid {
+                        field: "viscosity".into(),
+                        message: "this session's wind is aerodynamic (wind.model in its spec); viscosity belongs to the viscous model".into(),
+                    });
+                }
                 self.sim
                     .set_wind(velocity.map(Vector3::from), viscosity, gusts);
             }

@@ -196,6 +196,52 @@ test("viewer: validation error beside its field; ?session= joins; reconnects; di
   await page.close();
 });
 
+test("viewer: a torn cloth is redrawn with its cut", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  // 8 x 8, flat, no gravity, left edge pinned; springs break at 30%.
+  const n = 8;
+  const spec = {
+    version: 1,
+    grid: { nx: n, ny: n, spacing: 0.1, orientation: "vertical" },
+    springs: { topology: 8, stiffness: 1000 },
+    gravity: [0, 0, 0],
+    damping: 1,
+    pins: { preset: "left_edge" },
+    integrator: { method: "beeman", dt: 1e-3 },
+    run: { duration: 100, record_interval: 0.01 },
+    tearing: { strain: 0.3 },
+  };
+  const made = await rest("/api/v1/sessions", {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({ spec, mode: "realtime" }),
+  });
+  assert.ok(made.id, JSON.stringify(made));
+  await page.goto(`${base}/?session=${made.id}`);
+  await page.waitForFunction((id) => window.telar.sessionId === id && window.telar.framesDrawn > 2, made.id);
+  const whole = 2 * (n - 1) * (n - 1);
+  await canvasStats(page, "tear-before.png");
+  // Pull the right edge 1 m further right.
+  for (let j = 0; j < n; j++) {
+    await rest(`/api/v1/sessions/${made.id}/drag`, {
+      method: "POST",
+      headers: { "Content-Type": "application/json" },
+      body: JSON.stringify({ i: n - 1, j, target: [0.1 * (n - 1) + 1.0, -0.1 * j, 0] }),
+    });
+  }
+  await page.waitForFunction((w) => window.telar.drawnTriangles > 0 && window.telar.drawnTriangles < w, whole, { timeout: 15000 });
+  await page.waitForTimeout(500);
+  const after = await canvasStats(page, "tear-after.png");
+  assert.ok(after.lit > 0, "the torn cloth is still drawn");
+  const drawn = await page.evaluate(() => [window.telar.drawnTriangles, window.telar.brokenSprings]);
+  console.log(`torn: ${drawn[0]} of ${whole} triangles drawn, ${drawn[1]} springs broken`);
+  assert.ok(drawn[1] > 0);
+  await fetch(`${base}/api/v1/sessions/${made.id}`, { method: "DELETE" });
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
 test("viewer: every preset is accepted and drawn", async () => {
   const { PRESETS } = await import(resolve(root, "static/presets.js"));
   const problems = [];
