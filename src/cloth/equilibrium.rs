@@ -28,7 +28,7 @@ use serde::Serialize;
 
 use super::linsolve::{Cg, Hessian, Operator, SpringJacobian, V3, filter};
 use super::mesh::{Family, Mesh, Springs};
-use super::params::{FieldError, Params, SpecError};
+use super::params::{FieldError, Params, SpecError, WindModel};
 use super::state::Field3;
 
 /// Options of the solver.
@@ -104,6 +104,24 @@ pub fn check(p: &Params, opts: &EquilibriumOptions) -> Result<(), SpecError> {
                 "must be 0 for the rest-shape solver (the wind's force along the surface normal is the gradient of no potential), got {}",
                 p.viscosity
             ),
+        );
+    }
+    if matches!(p.wind_model, WindModel::Aerodynamic(_)) && p.wind_velocity.norm() > 0.0 {
+        fail(
+            "wind.model",
+            "must be viscous, or the wind still, for the rest-shape solver (aerodynamic drag and lift are the gradient of no potential)".to_string(),
+        );
+    }
+    if p.strain_limit.is_some() {
+        fail(
+            "strain_limit",
+            "is not applied by the rest-shape solver, which minimises the springs' energy without constraints: leave it out".to_string(),
+        );
+    }
+    if p.tearing.is_some() {
+        fail(
+            "tearing",
+            "is not applied by the rest-shape solver (springs do not break while the energy is minimised): leave it out".to_string(),
         );
     }
     if p.pins.is_empty() && p.gravity.norm() > 0.0 {

@@ -23,7 +23,7 @@ pub fn unit(name: &str) -> &'static str {
         "m/s"
     } else if name == "mean_separation" {
         "m"
-    } else if name == "max_strain" {
+    } else if name == "max_strain" || name == "strain_p95" || name == "broken_springs" {
         "1"
     } else {
         "J"
