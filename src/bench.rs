@@ -53,6 +53,8 @@ pub fn workload(n: u32, method: Method) -> ClothSpec {
         seed: 0,
         obstacles: Vec::new(),
         self_collision: None,
+        strain_limit: None,
+        tearing: None,
     }
 }
 

@@ -68,6 +68,7 @@ pub fn workload(n: u32, dt: f64) -> ClothSpec {
                 step: [0.2, 0.1, 0.3],
                 max: [2.0, 1.0, 4.0],
             }),
+            ..WindSpec::default()
         },
         pins: PinSpec {
             preset: PinPreset::TopEdge,
@@ -86,6 +87,8 @@ pub fn workload(n: u32, dt: f64) -> ClothSpec {
         seed: 1,
         obstacles: Vec::new(),
         self_collision: None,
+        strain_limit: None,
+        tearing: None,
     }
 }
 

@@ -281,6 +281,19 @@ pub struct Shifts<'a> {
     pub w: &'a [V3],
 }
 
+/// The springs of `all` whose `alive` entry is true.
+fn intact(all: &Springs, alive: &[bool]) -> Springs {
+    let mut out = Springs::default();
+    for s in (0..all.len()).filter(|&s| alive[s]) {
+        out.a.push(all.a[s]);
+        out.b.push(all.b[s]);
+        out.rest.push(all.rest[s]);
+        out.k.push(all.k[s]);
+        out.family.push(all.family[s]);
+    }
+    out
+}
+
 /// One linearised implicit step, `(M - g J_v - g^2 J_x) dv = M w + g (f0 +
 /// J_x (s + g v0))` (module docs): the spring list, Jacobian blocks and
 /// solver buffers, reused from step to step.
@@ -300,8 +313,11 @@ pub struct Shifts<'a> {
 pub struct LinearisedStep {
     tolerance: f64,
     max_iterations: u32,
-    /// Built on the first step from the force model's stencil.
+    /// Built on the first step from the force model's stencil, less the
+    /// broken springs; built again when they change.
     springs: Option<Springs>,
+    /// The force model's `topology_generation` the spring list is of.
+    generation: u64,
     jac: SpringJacobian,
     cg: Cg,
     acc: Field3,
@@ -327,6 +343,7 @@ impl LinearisedStep {
             tolerance,
             max_iterations,
             springs: None,
+            generation: 0,
             jac: SpringJacobian::default(),
             cg: Cg::default(),
             acc: Field3::zeros(nx, ny),
@@ -374,9 +391,18 @@ impl LinearisedStep {
         shifts: Option<Shifts<'_>>,
     ) {
         let (nx, ny) = (s.x.nx(), s.x.ny());
-        let springs: &Springs = self
-            .springs
-            .get_or_insert_with(|| springs_of(&forces.forward.terms, nx, ny));
+        if self.generation != forces.topology_generation {
+            self.springs = None;
+            self.generation = forces.topology_generation;
+        }
+        let springs: &Springs = self.springs.get_or_insert_with(|| {
+            let all = springs_of(&forces.forward.terms, nx, ny);
+            if forces.alive.is_empty() {
+                all
+            } else {
+                intact(&all, &forces.alive)
+            }
+        });
         // f0 = m a at (x0, v0); this also prepares the normals at x0.
         forces.accelerations(&s.x, &s.v, &mut self.acc);
         let m = forces.mass;

@@ -1,8 +1,11 @@
 //! The simulation: a cloth, its forces, an integrator and the energy books.
 //!
 //! [`Simulation::step`] reads as its stages: move the gusts, integrate one
-//! step, resolve contact (`contact`: obstacles, self-collision), account the power of the dissipative and driving forces (which also
-//! checks that every velocity is finite). [`Simulation::advance`] runs many
+//! step, correct it (Provot's strain limit and tearing, when on), resolve
+//! contact (`contact`: obstacles, self-collision; last, so that nothing
+//! moves a particle back inside an obstacle), account the power of the
+//! dissipative and driving forces (which also checks that every velocity
+//! is finite). [`Simulation::advance`] runs many
 //! steps on the simulation's own thread pool; all passes split by rows, so
 //! one or many threads give bit-identical results.
 
@@ -19,6 +22,8 @@ use super::observe::{Observables, Observer};
 use super::par::Split;
 use super::params::Params;
 use super::state::{Field3, State};
+use super::strain_limit::{Books, Correction, StrainLimiter};
+use super::tearing::Tearer;
 
 /// A run that went wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -45,6 +50,10 @@ pub struct Ledger {
     /// self-collision safety net; negative where a moving obstacle gave
     /// more than it took).
     pub dissipated_contact: f64,
+    /// Taken by the strain limit's corrections (`strain_limit`).
+    pub dissipated_limit: f64,
+    /// Held by springs when they broke (`tearing`).
+    pub dissipated_tearing: f64,
     /// Powers at the last step: drag, damper, wind (W), for the trapezoid rule.
     power: [f64; 3],
 }
@@ -98,6 +107,9 @@ pub struct Simulation {
     gusts_on: bool,
     /// Obstacles and self-collision, if the spec has any.
     contact: Option<Contact>,
+    limiter: Option<StrainLimiter>,
+    last_correction: Option<Correction>,
+    tearer: Option<Tearer>,
 }
 
 impl Simulation {
@@ -131,6 +143,10 @@ impl Simulation {
         let row_sums = vec![[0.0; 2]; mesh.ny];
         let pinned = mesh.pinned.clone();
         let contact = Contact::new(&params.contact, &mesh);
+        let limiter = params
+            .strain_limit
+            .map(|l| StrainLimiter::new(l, mesh.nx, mesh.ny));
+        let tearer = params.tearing.map(|t| Tearer::new(t, &mesh));
         Simulation {
             params,
             mesh,
@@ -147,7 +163,31 @@ impl Simulation {
             pinned,
             gusts_on: true,
             contact,
+            limiter,
+            last_correction: None,
+            tearer,
         }
+    }
+
+    /// What the strain limit did after the last step (None: it is off, or
+    /// no spring was over its limit).
+    pub fn last_correction(&self) -> Option<&Correction> {
+        self.last_correction.as_ref()
+    }
+
+    /// Springs broken so far (0 without tearing).
+    pub fn broken_springs(&self) -> usize {
+        self.tearer.as_ref().map_or(0, Tearer::broken)
+    }
+
+    /// Counts changes of the springs and triangles (tearing); 0 at the start.
+    pub fn topology_generation(&self) -> u64 {
+        self.forces.topology_generation
+    }
+
+    /// The triangles left (all of the mesh's without tearing).
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.forces.triangles
     }
 
     pub fn params(&self) -> &Params {
@@ -327,8 +367,13 @@ impl Simulation {
             &mut self.row_sums,
         );
         self.step += 1;
-        let filled = self.resolve_contact() && filled;
-        let power = self.power_from(filled)?;
+        // Corrections, then contact; either makes the integrator's row sums
+        // stale. The aerodynamic force depends on every velocity: the
+        // integrator's row sums saw it at its own (predicted) velocities, so
+        // take it again.
+        let corrected = self.correct();
+        let filled = self.resolve_contact() && filled && !corrected;
+        let power = self.power_from(filled && self.forces.aero.is_none())?;
         let dt = self.params.dt;
         let l = &mut self.ledger;
         l.dissipated_drag += 0.5 * (l.power[0] + power[0]) * dt;
@@ -360,6 +405,42 @@ impl Simulation {
         false
     }
 
+    /// After a step: Provot's strain limit, then tearing. Either may change
+    /// the state or the forces; the integrator is told. True if either did
+    /// (the integrator's power sums are then stale).
+    fn correct(&mut self) -> bool {
+        let mut changed = false;
+        if let Some(limiter) = &mut self.limiter {
+            let books = Books {
+                mass: self.params.mass,
+                gravity: self.params.gravity,
+                x0: &self.mesh.x0,
+                pinned: &self.pinned,
+                alive: &self.forces.alive,
+            };
+            let dragged = self.forces.handles.iter().map(|h| h.particle);
+            let (x, v) = (&mut self.state.x, &mut self.state.v);
+            self.last_correction = limiter.apply(x, v, &self.mesh.springs, dragged, &books);
+            if let Some(c) = &self.last_correction {
+                self.ledger.dissipated_limit += c.removed();
+                changed = true;
+            }
+        }
+        if let Some(tearer) = &mut self.tearer {
+            let before = tearer.broken_energy();
+            if tearer.check(&self.state.x, &self.mesh, &mut self.forces) > 0 {
+                self.ledger.dissipated_tearing += tearer.broken_energy() - before;
+                changed = true;
+            }
+        }
+        if changed {
+            let dt = self.params.dt;
+            self.integrator
+                .state_corrected(&self.state, &mut self.forces, dt);
+        }
+        changed
+    }
+
     /// Powers of drag, dampers and wind at the current state, W; fails if a
     /// velocity is not finite.
     fn power(&mut self) -> Result<[f64; 3], SimError> {
@@ -372,7 +453,7 @@ impl Simulation {
         let v = &self.state.v;
         if !filled {
             if self.forces.has_wind() {
-                self.forces.prepare(&self.state.x);
+                self.forces.prepare_at(&self.state.x, v);
             }
             let f = &self.forces;
             self.row_sums
@@ -392,7 +473,7 @@ impl Simulation {
         let mut damper_power = 0.0;
         if self.forces.damper > 0.0 {
             let (x, sp) = (&self.state.x, &self.mesh.springs);
-            for s in 0..sp.len() {
+            for s in (0..sp.len()).filter(|&s| self.forces.is_alive(s)) {
                 let (a, b) = (sp.a[s] as usize, sp.b[s] as usize);
                 let d = x.get(b) - x.get(a);
                 let rate = (v.get(b) - v.get(a)).dot(&d) / d.norm();
@@ -427,6 +508,7 @@ impl Simulation {
         if o.max_strain + 1.0 > limit || !o.max_strain.is_finite() {
             let (x, sp) = (&self.state.x, &self.mesh.springs);
             let worst = (0..sp.len())
+                .filter(|&s| self.forces.is_alive(s))
                 .max_by(|&s, &t| {
                     let ls =
                         (x.get(sp.b[s] as usize) - x.get(sp.a[s] as usize)).norm() / sp.rest[s];
