@@ -282,3 +282,40 @@ fn self_collision_repulsion_is_counted_as_mechanical_energy() {
         "energy balance drifts by {worst} J of {scale} J"
     );
 }
+
+/// A cloth dropped off-centre onto a sphere with friction `mu`: how far its
+/// centre of mass moved sideways (in x and z) in `duration` s, m.
+fn sideways_on_sphere(mu: f64, duration: f64) -> f64 {
+    let mut spec = cloth(9, Orientation::Horizontal, Method::Beeman);
+    // The cloth spans 0 to 0.4 m; the sphere's top is under x = 0.28.
+    let (c, r) = ([0.28, -0.25, 0.2], 0.2);
+    spec.obstacles = vec![sphere(c, r, 0.01, mu)];
+    let mut sim = common::sim(&spec, 1);
+    let centre_of_mass = |sim: &Simulation| {
+        let xs = &sim.state().x;
+        xs.iter().sum::<Vector3<f64>>() / xs.iter().count() as f64
+    };
+    let start = centre_of_mass(&sim);
+    let mut touched = 0;
+    run(&mut sim, duration, |_, o| touched = touched.max(o.contacts));
+    assert!(touched > 0, "mu {mu}: the cloth reached the sphere");
+    let moved = centre_of_mass(&sim) - start;
+    moved.x.hypot(moved.z)
+}
+
+#[test]
+fn on_a_sphere_more_friction_less_sliding() {
+    let slid: Vec<f64> = [0.0, 0.3, 1.0]
+        .iter()
+        .map(|&mu| sideways_on_sphere(mu, 0.6))
+        .collect();
+    eprintln!("sideways on the sphere, mu 0 / 0.3 / 1.0: {slid:?} m");
+    assert!(
+        slid[0] > slid[1] && slid[1] > slid[2],
+        "more friction, less sliding: {slid:?}"
+    );
+    assert!(
+        slid[0] > 2.0 * slid[2],
+        "friction makes a clear difference: {slid:?}"
+    );
+}
