@@ -83,6 +83,10 @@ pub struct SelfCollision {
     /// Per bucket: where its particles start in `sorted` (one more entry).
     start: Vec<u32>,
     sorted: Vec<u32>,
+    /// The cells and positions of `sorted`, in its order: a bucket's
+    /// candidates are read one after another, not from all over the grid.
+    sorted_cells: Vec<[i64; 3]>,
+    sorted_pos: Vec<Vector3<f64>>,
     /// Pairs closer than h at the last step, `p < q`.
     pub pairs: Vec<(u32, u32)>,
     /// Safety projections at the last step.
@@ -129,6 +133,8 @@ impl SelfCollision {
             pos: vec![Vector3::zeros(); n],
             start: vec![0; buckets + 1],
             sorted: vec![0; n],
+            sorted_cells: vec![[0; 3]; n],
+            sorted_pos: vec![Vector3::zeros(); n],
             pairs: Vec::new(),
             projections: 0,
             timings: HashTimings::default(),
@@ -163,7 +169,10 @@ impl SelfCollision {
         // and restoring it after.
         for p in 0..self.bucket.len() {
             let b = self.bucket[p] as usize;
-            self.sorted[self.start[b] as usize] = p as u32;
+            let k = self.start[b] as usize;
+            self.sorted[k] = p as u32;
+            self.sorted_cells[k] = self.cells[p];
+            self.sorted_pos[k] = self.pos[p];
             self.start[b] += 1;
         }
         for b in (1..self.start.len()).rev() {
@@ -190,15 +199,19 @@ impl SelfCollision {
                     c[2].wrapping_add(d / 9 - 1),
                 ];
                 let b = hash(near, mask);
-                let (lo, hi) = (self.start[b as usize], self.start[b as usize + 1]);
-                self.timings.candidates += u64::from(hi - lo);
-                for &q in &self.sorted[lo as usize..hi as usize] {
-                    let q = q as usize;
-                    if q > p
-                        && self.cells[q] == near
-                        && (self.pos[q] - xp).norm_squared() < h2
-                        && !self.joined(p, q)
+                let (lo, hi) = (
+                    self.start[b as usize] as usize,
+                    self.start[b as usize + 1] as usize,
+                );
+                self.timings.candidates += (hi - lo) as u64;
+                for k in lo..hi {
+                    if self.sorted_cells[k] != near
+                        || (self.sorted_pos[k] - xp).norm_squared() >= h2
                     {
+                        continue;
+                    }
+                    let q = self.sorted[k] as usize;
+                    if q > p && !self.joined(p, q) {
                         self.pairs.push((p as u32, q as u32));
                     }
                 }
