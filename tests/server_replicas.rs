@@ -136,24 +136,18 @@ async fn a_request_that_reaches_the_wrong_replica_is_led_to_the_right_one() {
     .expect("a frame within 20 s");
     assert_eq!(frame.positions.expect("positions").len(), 25 * 3);
 
-    // An id of a replica that no peer answers to: gone, said so.
-    let r = raw
-        .get(format!("{url_b}/api/v1/sessions/c.s1"))
-        .send()
-        .await
-        .expect("get");
-    assert_eq!(r.status(), 404);
-    let body: Value = r.json().await.expect("json");
-    assert_eq!(body["error"]["code"], "replica_gone", "{body}");
-    // b's own id that it does not hold: the ordinary 404.
-    let r = raw
-        .get(format!("{url_b}/api/v1/sessions/b.s9"))
-        .send()
-        .await
-        .expect("get");
-    assert_eq!(r.status(), 404);
-    let body: Value = r.json().await.expect("json");
-    assert_eq!(body["error"]["code"], "not_found", "{body}");
+    // An id of a replica that no peer answers to: gone, said so; b's own
+    // id that it does not hold: the ordinary 404.
+    for (id, code) in [("c.s1", "replica_gone"), ("b.s9", "not_found")] {
+        let r = raw
+            .get(format!("{url_b}/api/v1/sessions/{id}"))
+            .send()
+            .await
+            .expect("get");
+        assert_eq!(r.status(), 404, "{id}");
+        let body: Value = r.json().await.expect("json");
+        assert_eq!(body["error"]["code"], code, "{body}");
+    }
 }
 
 #[tokio::test]

@@ -253,9 +253,7 @@ impl StrainLimiter {
     /// through it; returns how many springs were over their limit.
     fn sweep(&self, x: &mut Field3, springs: &Springs, books: &Books, backward: bool) -> usize {
         let mut n = 0;
-        let count = springs.len();
-        for k in 0..count {
-            let s = if backward { count - 1 - k } else { k };
+        for s in sweep_order(springs.len(), backward) {
             let Some(Movable {
                 a,
                 b,
@@ -288,9 +286,7 @@ impl StrainLimiter {
         backward: bool,
     ) -> bool {
         let mut any = false;
-        let count = springs.len();
-        for k in 0..count {
-            let s = if backward { count - 1 - k } else { k };
+        for s in sweep_order(springs.len(), backward) {
             let Some(Movable {
                 a,
                 b,
@@ -357,4 +353,9 @@ pub fn mechanical(x: &Field3, v: &Field3, springs: &Springs, books: &Books) -> f
         .map(|p| -books.mass * books.gravity.dot(&(x.get(p) - books.x0.get(p))))
         .sum();
     kinetic(v, books) + elastic + gravitational
+}
+
+/// The spring indices of one sweep: `0..count`, or back through it.
+fn sweep_order(count: usize, backward: bool) -> impl Iterator<Item = usize> {
+    (0..count).map(move |k| if backward { count - 1 - k } else { k })
 }

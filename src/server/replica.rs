@@ -169,10 +169,8 @@ impl Peers {
                 age.is_none_or(|a| a > ASK_AT_MOST_EVERY),
             )
         };
-        if hit.is_some() && !stale {
-            return hit;
-        }
-        if !may_ask {
+        // A fresh answer, or none allowed yet: use what is known.
+        if (hit.is_some() && !stale) || !may_ask {
             return hit;
         }
         let by_name = ask_peers(&config.peers).await;
