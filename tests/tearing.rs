@@ -88,7 +88,7 @@ fn reference(sim: &telar::cloth::Simulation) -> Field3 {
         a.set(q, a.get(q) - force);
     }
     for p in 0..mesh.particles() {
-        a.set(p, a.get(p) * f.inv_mass[p]);
+        a.set(p, a.get(p) * f.inv_mass()[p]);
     }
     a
 }

@@ -377,7 +377,7 @@ impl LinearisedStep {
         for p in 0..self.x.len() {
             self.x[p] = s.x.get(p);
             self.v[p] = s.v.get(p);
-            self.free[p] = forces.inv_mass[p] > 0.0;
+            self.free[p] = forces.inv_mass()[p] > 0.0;
         }
     }
 

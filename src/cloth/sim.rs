@@ -247,7 +247,8 @@ impl Simulation {
             return;
         }
         self.pinned[p] = pinned;
-        self.forces.inv_mass[p] = if pinned { 0.0 } else { 1.0 / self.params.mass };
+        let w = if pinned { 0.0 } else { 1.0 / self.params.mass };
+        self.forces.set_inv_mass(p, w);
         if pinned {
             let v = &mut self.state_mut().v;
             v.set(p, nalgebra::Vector3::zeros());
@@ -392,7 +393,7 @@ impl Simulation {
         };
         let removed = c.resolve(
             &mut self.state,
-            &self.forces.inv_mass,
+            self.forces.inv_mass(),
             self.params.mass,
             t,
             dt,

@@ -27,7 +27,11 @@ pub struct ForceModel {
     /// Particle mass, kg.
     pub mass: f64,
     /// Per particle `1/m`, or 0 for a pinned particle.
-    pub inv_mass: Vec<f64>,
+    inv_mass: Vec<f64>,
+    /// Small grids ([`springs::ForwardStencil::small`]): `inv_mass` and the
+    /// weight `m g`, row-blocked like the positions; empty otherwise.
+    grid_inv: Vec<f64>,
+    grid_weight: Vec<f64>,
     /// m/s².
     pub gravity: Vector3<f64>,
     /// Linear damping c, kg/s.
@@ -82,12 +86,23 @@ impl ForceModel {
             .iter()
             .map(|&pinned| if pinned { 0.0 } else { 1.0 / p.mass })
             .collect();
-        let forward = springs::ForwardStencil::new(&mesh.stencil, mesh.nx);
+        let forward = springs::ForwardStencil::new(&mesh.stencil, mesh.nx, mesh.ny);
+        let grid_weight = if forward.small() {
+            let mut w = Field3::zeros(mesh.nx, mesh.ny);
+            for q in 0..mesh.particles() {
+                w.set(q, p.mass * p.gravity);
+            }
+            w.flat().to_vec()
+        } else {
+            Vec::new()
+        };
         let blocks = mesh.ny.div_ceil(split.rows);
         let scratch = vec![0.0; blocks * forward.scratch_len()];
-        ForceModel {
+        let mut model = ForceModel {
             mass: p.mass,
             inv_mass,
+            grid_inv: Vec::new(),
+            grid_weight,
             gravity: p.gravity,
             damping: p.damping,
             damper: p.damper,
@@ -108,6 +123,30 @@ impl ForceModel {
             torn: Vec::new(),
             alive: Vec::new(),
             topology_generation: 0,
+        };
+        if model.forward.small() {
+            model.grid_inv = vec![0.0; 3 * mesh.particles()];
+            for q in 0..mesh.particles() {
+                model.set_inv_mass(q, model.inv_mass[q]);
+            }
+        }
+        model
+    }
+
+    /// Per particle `1/m`, or 0 for a pinned particle.
+    pub fn inv_mass(&self) -> &[f64] {
+        &self.inv_mass
+    }
+
+    /// Set particle `q`'s `1/m` (0 holds it fixed).
+    pub fn set_inv_mass(&mut self, q: usize, w: f64) {
+        self.inv_mass[q] = w;
+        if !self.grid_inv.is_empty() {
+            let nx = self.forward.nx();
+            let (j, i) = (q / nx, q % nx);
+            for c in 0..3 {
+                self.grid_inv[3 * nx * j + c * nx + i] = w;
+            }
         }
     }
 
@@ -183,6 +222,46 @@ impl ForceModel {
         }
     }
 
+    /// Whether the springs are evaluated for the whole grid at once
+    /// ([`springs::grid_springs`]) when a block starts: small grids without
+    /// spring dampers or broken springs. The sums are the same either way.
+    fn whole_grid(&self) -> bool {
+        self.forward.small() && self.damper == 0.0 && self.torn.is_empty()
+    }
+
+    /// Whether [`Self::accel_grid`] applies: the springs go whole-grid and
+    /// no force needs the surface (no wind).
+    pub fn plain_grid(&self) -> bool {
+        self.whole_grid() && self.viscosity == 0.0 && self.aero.is_none()
+    }
+
+    /// Accelerations of the whole grid at `(x, v)` into `out` (flat,
+    /// row-blocked), where [`Self::plain_grid`]: as [`Self::accel_row`] on
+    /// every row, in single loops over the grid, with the same arithmetic
+    /// in the same order (`((m g - c v) + F_handles + F_springs) / m`).
+    pub fn accel_grid(&self, x: &Field3, v: &[f64], scratch: &mut [f64], out: &mut [f64]) {
+        debug_assert!(self.plain_grid());
+        springs::grid_springs(x, &self.forward, scratch);
+        let c = self.damping;
+        if c > 0.0 {
+            for ((o, w), vi) in out.iter_mut().zip(&self.grid_weight).zip(v) {
+                *o = w - c * vi;
+            }
+        } else {
+            out.copy_from_slice(&self.grid_weight);
+        }
+        for h in &self.handles {
+            for (c, t) in [h.target.x, h.target.y, h.target.z].into_iter().enumerate() {
+                let m = x.index(h.particle, c);
+                out[m] += h.k * (t - x.flat()[m]) - h.c * v[m];
+            }
+        }
+        let spring = &scratch[..out.len()];
+        for ((o, f), w) in out.iter_mut().zip(spring).zip(&self.grid_inv) {
+            *o = (*o + f) * w;
+        }
+    }
+
     /// The damper and the velocities it reads, when the dampers are on.
     fn damper_with<'v>(&self, v: Option<&'v Field3>) -> Option<(f64, &'v Field3)> {
         if self.damper > 0.0 {
@@ -196,6 +275,10 @@ impl ForceModel {
     /// Start a block of rows at `j0` (see `springs`). Then call
     /// [`Self::accel_row`] for rows `j0, j0 + 1, ...` in order.
     pub fn begin_block(&self, j0: usize, x: &Field3, v: Option<&Field3>, scratch: &mut [f64]) {
+        if self.whole_grid() {
+            springs::grid_springs(x, &self.forward, scratch);
+            return;
+        }
         let damper = self.damper_with(v);
         springs::begin_block(j0, x, damper, &self.forward, scratch);
         if !self.torn.is_empty() {
@@ -220,10 +303,13 @@ impl ForceModel {
     ) {
         let nx = x.nx();
         let fs = &self.forward;
-        springs::open_row(fs, r + fs.halo, scratch);
-        springs::row_springs(r, x, self.damper_with(v), fs, scratch, true, 0);
-        if !self.torn.is_empty() {
-            torn::cancel_row(&self.torn, r, x, self.damper_with(v), fs, scratch, true, 0);
+        let whole = self.whole_grid();
+        if !whole {
+            springs::open_row(fs, r + fs.halo, scratch);
+            springs::row_springs(r, x, self.damper_with(v), fs, scratch, true, 0);
+            if !self.torn.is_empty() {
+                torn::cancel_row(&self.torn, r, x, self.damper_with(v), fs, scratch, true, 0);
+            }
         }
         let [ax, ay, az] = a;
         let g = [self.gravity.x, self.gravity.y, self.gravity.z];
@@ -259,10 +345,12 @@ impl ForceModel {
             }
         }
         let inv = &self.inv_mass[r * nx..(r + 1) * nx];
-        for (c, s) in [ax, ay, az]
-            .into_iter()
-            .zip(springs::accumulated(fs, r, scratch))
-        {
+        let spring = if whole {
+            springs::grid_accumulated(fs, r, scratch)
+        } else {
+            springs::accumulated(fs, r, scratch)
+        };
+        for (c, s) in [ax, ay, az].into_iter().zip(spring) {
             for ((ac, f), w) in c.iter_mut().zip(s).zip(inv) {
                 *ac = (*ac + f) * w;
             }

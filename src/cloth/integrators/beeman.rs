@@ -173,6 +173,42 @@ impl Beeman {
         std::mem::swap(&mut self.a, &mut self.a_prev);
     }
 
+    /// One step of a small grid without wind ([`ForceModel::plain_grid`]):
+    /// [`Self::pass`]'s arithmetic, each stage one loop over the grid.
+    fn pass_grid(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        row_power: &mut [[f64; 2]],
+    ) {
+        let mut scratch = forces.take_scratch();
+        let f = &*forces;
+        let (v, a, ap) = (s.v.flat(), self.a.flat(), self.a_prev.flat());
+        let vp = self.v_pred.flat_mut();
+        for m in 0..vp.len() {
+            vp[m] = predict_v(v[m], a[m], ap[m], dt);
+        }
+        let an = self.a_next.flat_mut();
+        f.accel_grid(&self.x_next, self.v_pred.flat(), &mut scratch, an);
+        let (v, x_out) = (s.v.flat_mut(), s.x.flat_mut());
+        let (an, xn) = (self.a_next.flat(), self.x_next.flat());
+        for m in 0..v.len() {
+            let vn = correct_v(v[m], an[m], a[m], ap[m], dt);
+            v[m] = vn;
+            x_out[m] = predict_x(xn[m], vn, an[m], a[m], dt);
+        }
+        for (r, pw) in row_power.iter_mut().enumerate() {
+            *pw = f.row_power(r, s.v.row(r));
+        }
+        forces.put_scratch(scratch);
+        // x <- x(t+dt); x_next <- the prediction for t+2dt; a_prev <- a,
+        // a <- a(t+dt) (a_next's storage is scratch again).
+        std::mem::swap(&mut s.x, &mut self.x_next);
+        std::mem::swap(&mut self.a_prev, &mut self.a);
+        std::mem::swap(&mut self.a, &mut self.a_next);
+    }
+
     /// One step with spring dampers (or the aerodynamic wind), which read the predicted velocities of
     /// neighbouring rows: those are stored (`v_pred`), and the pass writes
     /// the next step's into `v_pred_next`.
@@ -303,11 +339,66 @@ impl Integrator for Beeman {
         if !self.started {
             self.bootstrap(s, forces, dt);
         }
-        if forces.needs_all_velocities() {
+        if forces.plain_grid() {
+            self.pass_grid(s, forces, dt, row_power);
+        } else if forces.needs_all_velocities() {
             self.pass_with_dampers(s, forces, dt, row_power);
         } else {
             self.pass(s, forces, dt, row_power);
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloth::forces::Handle;
+    use crate::cloth::mesh::Mesh;
+    use crate::cloth::par::Split;
+    use crate::cloth::params::Params;
+    use crate::cloth::spec::ClothSpec;
+
+    fn bits(f: &Field3) -> Vec<u64> {
+        f.flat().iter().map(|v| v.to_bits()).collect()
+    }
+
+    #[test]
+    fn the_whole_grid_pass_is_the_row_pass_to_the_bit() {
+        // Drag and a drag handle on; two corners pinned.
+        let mut spec = ClothSpec::example();
+        (spec.grid.nx, spec.grid.ny) = (11, 7);
+        let p = Params::from_spec(&spec).expect("a valid spec");
+        let mesh = Mesh::new(&p);
+        let mut forces = ForceModel::new(&p, &mesh, Split::new(mesh.nx, mesh.ny, 1));
+        forces.handles.push(Handle {
+            particle: 40,
+            target: nalgebra::Vector3::new(0.3, 0.2, 0.4),
+            k: 500.0,
+            c: 2.0 * 500.0f64.sqrt(),
+        });
+        assert!(forces.plain_grid());
+        let dt = 1e-3;
+        let mut rows = State {
+            x: mesh.x0.clone(),
+            v: Field3::zeros(mesh.nx, mesh.ny),
+        };
+        let mut by_rows = Beeman::new(mesh.nx, mesh.ny);
+        by_rows.bootstrap(&rows, &mut forces, dt);
+        let (mut grid, mut whole) = (rows.clone(), by_rows.clone());
+        let mut power = (vec![[0.0; 2]; mesh.ny], vec![[0.0; 2]; mesh.ny]);
+        for _ in 0..200 {
+            by_rows.pass(&mut rows, &mut forces, dt, &mut power.0);
+            whole.pass_grid(&mut grid, &mut forces, dt, &mut power.1);
+        }
+        assert!(
+            (rows.x.get(40) - mesh.x0.get(40)).norm() > 0.05,
+            "the cloth moved"
+        );
+        assert_eq!(bits(&rows.x), bits(&grid.x));
+        assert_eq!(bits(&rows.v), bits(&grid.v));
+        assert_eq!(bits(&by_rows.a), bits(&whole.a));
+        assert_eq!(bits(&by_rows.x_next), bits(&whole.x_next));
+        assert_eq!(power.0, power.1);
     }
 }
