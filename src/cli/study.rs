@@ -26,9 +26,11 @@ pub struct StudyArgs {
     /// A built-in study's shortened version (fewer and shorter runs).
     #[arg(long)]
     pub quick: bool,
-    /// Time step for every run, s, in place of the study's own (the
-    /// built-ins step at 1e-4 s; the report's 1e-5 s gives the same findings
-    /// at ten times the cost: see the README).
+    /// Time step for every run, s, in place of the study's own (the full
+    /// separation-vs-k and rest-time-vs-support step at the report's 1e-5 s,
+    /// whose findings change at larger steps; the other two and every
+    /// --quick version at 1e-4 s, where their numbers are those of 1e-5 s:
+    /// see the README).
     #[arg(long)]
     pub dt: Option<f64>,
     /// Integrator for every run, in place of the study's own (for example
