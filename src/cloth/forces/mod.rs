@@ -24,7 +24,8 @@ use super::state::{Field3, split_row_mut};
 /// The force field: everything needed to turn (x, v) into accelerations.
 #[derive(Debug, Clone)]
 pub struct ForceModel {
-    /// Particle mass, kg.
+    /// Particle mass, kg. Like `gravity`, fixed for the model's life:
+    /// small grids keep `m g` per value (`grid_weight`).
     pub mass: f64,
     /// Per particle `1/m`, or 0 for a pinned particle.
     inv_mass: Vec<f64>,
