@@ -409,11 +409,17 @@ impl ForceModel {
         self.forward.scratch_len()
     }
 
-    /// Accelerations of every particle at `(x, v)` into `a`.
+    /// Accelerations of every particle at `(x, v)` into `a` (on small
+    /// grids without wind, in single loops: [`Self::accel_grid`]).
     pub fn accelerations(&mut self, x: &Field3, v: &Field3, a: &mut Field3) {
         self.prepare_at(x, v);
-        let block = self.split.rows * x.row_len();
         let mut scratch = std::mem::take(&mut self.scratch);
+        if self.plain_grid() {
+            self.accel_grid(x, v.flat(), &mut scratch, a.flat_mut());
+            self.scratch = scratch;
+            return;
+        }
+        let block = self.split.rows * x.row_len();
         let this = &*self;
         a.flat_mut()
             .par_chunks_mut(block)
@@ -437,8 +443,14 @@ impl ForceModel {
         F: Fn(usize, &[f64], &mut [f64]) + Sync,
     {
         self.prepare_at(x, v);
-        let block = self.split.rows * x.row_len();
         let mut scratch = std::mem::take(&mut self.scratch);
+        if self.plain_grid() {
+            self.accel_grid(x, v.flat(), &mut scratch, a.flat_mut());
+            finish(0, a.flat(), other.flat_mut());
+            self.scratch = scratch;
+            return;
+        }
+        let block = self.split.rows * x.row_len();
         let this = &*self;
         a.flat_mut()
             .par_chunks_mut(block)
@@ -451,5 +463,45 @@ impl ForceModel {
                 finish(j0, out, oth);
             });
         self.scratch = scratch;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloth::spec::ClothSpec;
+
+    #[test]
+    fn small_grids_accelerations_in_single_loops_are_the_per_row_ones_to_the_bit() {
+        let mut spec = ClothSpec::example();
+        (spec.grid.nx, spec.grid.ny) = (9, 6);
+        let p = Params::from_spec(&spec).expect("a valid spec");
+        let mesh = Mesh::new(&p);
+        let mut f = ForceModel::new(&p, &mesh, Split::new(mesh.nx, mesh.ny, 1));
+        f.handles.push(Handle {
+            particle: 31,
+            target: Vector3::new(0.2, -0.1, 0.3),
+            k: 400.0,
+            c: 40.0,
+        });
+        assert!(f.plain_grid());
+        let mut x = mesh.x0.clone();
+        let mut v = Field3::zeros(mesh.nx, mesh.ny);
+        for q in 0..mesh.particles() {
+            let s = q as f64;
+            x.set(
+                q,
+                x.get(q) + 0.01 * Vector3::new(s.sin(), (2.0 * s).cos(), (3.0 * s).sin()),
+            );
+            v.set(q, Vector3::new((5.0 * s).cos(), s.sin(), 0.5));
+        }
+        let mut whole = Field3::zeros(mesh.nx, mesh.ny);
+        f.accelerations(&x, &v, &mut whole);
+        let mut rows = Field3::zeros(mesh.nx, mesh.ny);
+        let mut scratch = f.take_scratch();
+        f.accel_block(0, &x, &v, &mut scratch, rows.flat_mut());
+        let bits = |a: &Field3| a.flat().iter().map(|c| c.to_bits()).collect::<Vec<_>>();
+        assert!(rows.flat().iter().any(|c| c.abs() > 1.0), "forces act");
+        assert_eq!(bits(&whole), bits(&rows));
     }
 }
