@@ -25,7 +25,7 @@
 
 use crate::cloth::mesh::StencilTerm;
 use crate::cloth::par::PARALLEL_MIN_PARTICLES;
-use crate::cloth::state::Field3;
+use crate::cloth::state::{Field3, split_row, split_row_mut};
 
 /// The springs of the stencil seen from their forward end, and the layout
 /// of a worker's accumulator ring.
@@ -103,13 +103,6 @@ fn columns(nx: usize, di: i64) -> (usize, usize) {
     (i0.min(i1), i1)
 }
 
-/// Split `[x, y, z]` rows of length `nx` out of a block.
-fn three(block: &mut [f64], nx: usize) -> [&mut [f64]; 3] {
-    let (x, rest) = block.split_at_mut(nx);
-    let (y, z) = rest.split_at_mut(nx);
-    [x, y, z]
-}
-
 /// Clear the accumulator of `row` before anything is added to it.
 pub fn open_row(fs: &ForwardStencil, row: usize, scratch: &mut [f64]) {
     let at = fs.slot(row);
@@ -136,10 +129,7 @@ pub fn begin_block(
 /// of that row).
 pub fn accumulated<'s>(fs: &ForwardStencil, row: usize, scratch: &'s [f64]) -> [&'s [f64]; 3] {
     let at = fs.slot(row);
-    let b = &scratch[at..at + 3 * fs.nx];
-    let (x, rest) = b.split_at(fs.nx);
-    let (y, z) = rest.split_at(fs.nx);
-    [x, y, z]
+    split_row(&scratch[at..at + 3 * fs.nx], fs.nx)
 }
 
 /// The accumulator of `row` (in the ring), to add to or take from.
@@ -149,7 +139,7 @@ pub fn accumulator_mut<'s>(
     scratch: &'s mut [f64],
 ) -> [&'s mut [f64]; 3] {
     let at = fs.slot(row);
-    three(&mut scratch[at..at + 3 * fs.nx], fs.nx)
+    split_row_mut(&mut scratch[at..at + 3 * fs.nx], fs.nx)
 }
 
 /// Every spring that starts in row `r` with `dj >= min_dj`: its force added
@@ -190,8 +180,8 @@ pub fn row_springs(
             } else {
                 (&mut hi[..row_len], &mut lo[a_far..a_far + row_len])
             };
-            let [nxr, nyr, nzr] = three(near_block, nx);
-            let [fxr, fyr, fzr] = three(far_block, nx);
+            let [nxr, nyr, nzr] = split_row_mut(near_block, nx);
+            let [fxr, fyr, fzr] = split_row_mut(far_block, nx);
             let far = [
                 &mut fxr[q0..q0 + n],
                 &mut fyr[q0..q0 + n],
@@ -206,7 +196,7 @@ pub fn row_springs(
             continue;
         }
         // Same-row springs, or dampers: the forces into `tmp`, then both ends.
-        let [tx, ty, tz] = three(&mut tmp[..row_len], nx);
+        let [tx, ty, tz] = split_row_mut(&mut tmp[..row_len], nx);
         hooke_into(
             t.k,
             t.rest,
@@ -233,12 +223,12 @@ pub fn row_springs(
         }
         let (tx, ty, tz) = (&tx[..n], &ty[..n], &tz[..n]);
         if near {
-            let [ax, ay, az] = three(&mut acc[a_near..a_near + row_len], nx);
+            let [ax, ay, az] = split_row_mut(&mut acc[a_near..a_near + row_len], nx);
             add(&mut ax[i0..i1], tx);
             add(&mut ay[i0..i1], ty);
             add(&mut az[i0..i1], tz);
         }
-        let [ax, ay, az] = three(&mut acc[a_far..a_far + row_len], nx);
+        let [ax, ay, az] = split_row_mut(&mut acc[a_far..a_far + row_len], nx);
         sub(&mut ax[q0..q0 + n], tx);
         sub(&mut ay[q0..q0 + n], ty);
         sub(&mut az[q0..q0 + n], tz);
@@ -296,10 +286,7 @@ pub fn grid_springs(x: &Field3, fs: &ForwardStencil, scratch: &mut [f64]) {
 /// The accumulated spring force of `row` after [`grid_springs`].
 pub fn grid_accumulated<'s>(fs: &ForwardStencil, row: usize, scratch: &'s [f64]) -> [&'s [f64]; 3] {
     let at = 3 * fs.nx * row;
-    let b = &scratch[at..at + 3 * fs.nx];
-    let (x, rest) = b.split_at(fs.nx);
-    let (y, z) = rest.split_at(fs.nx);
-    [x, y, z]
+    split_row(&scratch[at..at + 3 * fs.nx], fs.nx)
 }
 
 /// Where term `t`'s springs are in the row-blocked data: the flat offset
