@@ -648,6 +648,7 @@ function main() {
   $("recreate").addEventListener("click", onRecreate);
   $("show-particles").addEventListener("change", (e) => ((view.showParticles = e.target.checked), (view.dirty = true)));
   $("show-springs").addEventListener("change", (e) => ((view.showSprings = e.target.checked), (view.dirty = true)));
+  $("full-detail").addEventListener("change", (e) => ((view.fullDetail = e.target.checked), (view.dirty = true)));
   setupMouse();
   setupKeys();
   renderStatus();

@@ -19,6 +19,11 @@ export class FrameQueue {
     if (this.items.length > MAX_WAITING) this.items.splice(0, this.items.length - MAX_WAITING);
   }
 
+  // How many frames wait.
+  get size() {
+    return this.items.length;
+  }
+
   // The oldest waiting frame, or null.
   next() {
     return this.items.length ? this.items.shift() : null;

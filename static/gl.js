@@ -2,6 +2,41 @@
 // and one draw call per layer. It knows nothing of the camera or the page:
 // each draw gets its matrices and sizes.
 
+import { coarseError, coarseTriangles, leftOut } from "./lod.js";
+
+// The light and the colour map, shared by the shaders and the CPU's
+// per-vertex lighting below (and the colour bar, through render.js).
+// Cold to warm (Moreland's cool-warm): blue, light grey, red.
+export const COOL_WARM = [
+  [0.230, 0.299, 0.754],
+  [0.865, 0.865, 0.865],
+  [0.706, 0.016, 0.150],
+];
+const LIGHT = (() => {
+  const l = [0.4, 0.8, 0.6];
+  const r = Math.sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2]);
+  return l.map((x) => x / r);
+})();
+// colour = base * (AMBIENT + DIFFUSE |n.l| + HEADLIGHT max(n.v, 0))
+//        + SPECULAR max(n.h, 0)^32, with h the half vector of l and v.
+const AMBIENT = 0.25;
+const DIFFUSE = 0.45;
+const HEADLIGHT = 0.3;
+const SPECULAR = 0.12;
+const vec3 = (c) => `vec3(${c.map((x) => x.toFixed(6)).join(", ")})`;
+
+// From this many triangles on, the cloth is lit per particle, on the CPU,
+// rather than per pixel, and may be drawn at half resolution (lod.js). Per
+// particle and per pixel lighting look alike once triangles are a few
+// pixels across, which is what dense meshes have at any ordinary zoom; and
+// in software WebGL the per-pixel shader takes about a third of a 64 x 64
+// cloth's drawing time (README, "Drawing rate").
+export const DENSE_TRIANGLES = 2048;
+
+// The half-resolution mesh is drawn only where it puts every particle it
+// leaves out within this many pixels of where the full mesh has it.
+export const LOD_TOLERANCE = 0.5;
+
 const MESH_VS = `#version 300 es
 layout(location = 0) in vec3 aPos;
 layout(location = 1) in vec3 aNormal;
@@ -25,23 +60,44 @@ in vec3 vPos;
 in float vT;
 uniform vec3 uEye;
 out vec4 outColor;
-// Cold to warm (Moreland's cool-warm): blue, light grey, red.
 vec3 cmap(float t) {
-  vec3 c0 = vec3(0.230, 0.299, 0.754);
-  vec3 c1 = vec3(0.865, 0.865, 0.865);
-  vec3 c2 = vec3(0.706, 0.016, 0.150);
+  vec3 c0 = ${vec3(COOL_WARM[0])};
+  vec3 c1 = ${vec3(COOL_WARM[1])};
+  vec3 c2 = ${vec3(COOL_WARM[2])};
   return t < 0.5 ? mix(c0, c1, t * 2.0) : mix(c1, c2, t * 2.0 - 1.0);
 }
 void main() {
   vec3 n = normalize(vNormal);
   vec3 v = normalize(uEye - vPos);
   if (dot(n, v) < 0.0) n = -n; // two-sided: light the side we see
-  vec3 l = normalize(vec3(0.4, 0.8, 0.6));
+  vec3 l = ${vec3(LIGHT)};
   float diff = abs(dot(n, l));
   float head = max(dot(n, v), 0.0);
   float spec = pow(max(dot(n, normalize(l + v)), 0.0), 32.0);
   vec3 base = cmap(vT);
-  outColor = vec4(base * (0.25 + 0.45 * diff + 0.3 * head) + vec3(0.12) * spec, 1.0);
+  outColor = vec4(base * (${AMBIENT.toFixed(3)} + ${DIFFUSE.toFixed(3)} * diff + ${HEADLIGHT.toFixed(3)} * head) + vec3(${SPECULAR.toFixed(3)}) * spec, 1.0);
+}`;
+
+// A dense mesh: each particle's colour, lit on the CPU (ClothGL.shade), in
+// an nx x ny texture, and each vertex at its particle's texel centre. The
+// full mesh and the half-resolution one sample the same colours.
+const LIT_VS = `#version 300 es
+layout(location = 0) in vec3 aPos;
+layout(location = 1) in vec2 aUV;
+uniform mat4 uMVP;
+out vec2 vUV;
+void main() {
+  gl_Position = uMVP * vec4(aPos, 1.0);
+  vUV = aUV;
+}`;
+
+const LIT_FS = `#version 300 es
+precision mediump float;
+in vec2 vUV;
+uniform sampler2D uColors;
+out vec4 outColor;
+void main() {
+  outColor = texture(uColors, vUV);
 }`;
 
 const OVERLAY_VS = `#version 300 es
@@ -101,7 +157,7 @@ void main() {
   vec3 n = normalize(vNormal);
   vec3 v = normalize(uEye - vPos);
   if (dot(n, v) < 0.0) n = -n;
-  vec3 l = normalize(vec3(0.4, 0.8, 0.6));
+  vec3 l = ${vec3(LIGHT)};
   float diff = max(dot(n, l), 0.0);
   outColor = vec4(uColor * (0.3 + 0.55 * diff + 0.15 * max(dot(n, v), 0.0)), 1.0);
 }`;
@@ -173,6 +229,7 @@ export class ClothGL {
     if (!gl) throw new Error("this browser has no WebGL2; the viewer needs it");
     this.gl = gl;
     this.mesh = compile(gl, MESH_VS, MESH_FS);
+    this.lit = compile(gl, LIT_VS, LIT_FS);
     this.overlay = compile(gl, OVERLAY_VS, OVERLAY_FS);
     this.solid = compile(gl, SOLID_VS, SOLID_FS);
     this.solids = [];
@@ -192,9 +249,14 @@ export class ClothGL {
     this.indexType = n <= 65536 ? gl.UNSIGNED_SHORT : gl.UNSIGNED_INT;
     this.Index = Index;
     this.tri = new Index(triangles);
+    this.fullTriangles = 2 * Math.max(0, nx - 1) * Math.max(0, ny - 1);
+    const coarse = coarseTriangles(nx, ny);
+    this.coarse = coarse && new Index(coarse);
+    this.leftOut = coarse && leftOut(nx, ny);
     this.positions = new Float32Array(3 * n);
     this.normals = new Float32Array(3 * n);
     this.strain = new Float32Array(n);
+    this.colors = new Uint8Array(4 * n);
     this.pinnedFlags = new Float32Array(n);
     const grid = [];
     for (let j = 0; j < ny; j++) {
@@ -217,6 +279,14 @@ export class ClothGL {
     this.posBuf = buf(gl.ARRAY_BUFFER, this.positions, gl.DYNAMIC_DRAW);
     this.normBuf = buf(gl.ARRAY_BUFFER, this.normals, gl.DYNAMIC_DRAW);
     this.strainBuf = buf(gl.ARRAY_BUFFER, this.strain, gl.DYNAMIC_DRAW);
+    const uv = new Float32Array(2 * n);
+    for (let j = 0; j < ny; j++) {
+      for (let i = 0; i < nx; i++) {
+        uv[2 * (j * nx + i)] = (i + 0.5) / nx;
+        uv[2 * (j * nx + i) + 1] = (j + 0.5) / ny;
+      }
+    }
+    this.uvBuf = buf(gl.ARRAY_BUFFER, uv, gl.STATIC_DRAW);
     this.pinBuf = buf(gl.ARRAY_BUFFER, this.pinnedFlags, gl.DYNAMIC_DRAW);
     const attr = (loc, b, size) => {
       gl.bindBuffer(gl.ARRAY_BUFFER, b);
@@ -229,6 +299,25 @@ export class ClothGL {
     attr(1, this.normBuf, 3);
     attr(2, this.strainBuf, 1);
     this.triBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.tri, gl.STATIC_DRAW);
+    // The same triangles lit per particle, and the half-resolution ones.
+    this.litVao = gl.createVertexArray();
+    gl.bindVertexArray(this.litVao);
+    attr(0, this.posBuf, 3);
+    attr(1, this.uvBuf, 2);
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.triBuf);
+    this.coarseVao = gl.createVertexArray();
+    gl.bindVertexArray(this.coarseVao);
+    attr(0, this.posBuf, 3);
+    attr(1, this.uvBuf, 2);
+    this.coarseBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.coarse || new Uint16Array(0), gl.STATIC_DRAW);
+    if (this.colorTex) gl.deleteTexture(this.colorTex);
+    this.colorTex = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_2D, this.colorTex);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, nx, ny, 0, gl.RGBA, gl.UNSIGNED_BYTE, this.colors);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
     this.pointVao = gl.createVertexArray();
     gl.bindVertexArray(this.pointVao);
     attr(0, this.posBuf, 3);
@@ -247,8 +336,8 @@ export class ClothGL {
     gl.vertexAttrib1f(1, 0);
     this.lineBuf = buf(gl.ELEMENT_ARRAY_BUFFER, lines, gl.STATIC_DRAW);
     gl.bindVertexArray(null);
-    this.buffers = [this.posBuf, this.normBuf, this.strainBuf, this.pinBuf, this.pinIdxBuf, this.triBuf, this.lineBuf];
-    this.vaos = [this.meshVao, this.pointVao, this.pinVao, this.lineVao];
+    this.buffers = [this.posBuf, this.normBuf, this.strainBuf, this.uvBuf, this.pinBuf, this.pinIdxBuf, this.triBuf, this.coarseBuf, this.lineBuf];
+    this.vaos = [this.meshVao, this.litVao, this.coarseVao, this.pointVao, this.pinVao, this.lineVao];
     this.setPinned([]);
   }
 
@@ -317,6 +406,7 @@ export class ClothGL {
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, lines, gl.STATIC_DRAW);
     gl.bindVertexArray(null);
     this.computeNormals();
+    this.uploaded = false;
   }
 
   setPinned(list) {
@@ -339,6 +429,61 @@ export class ClothGL {
     }
     if (strain) this.strain.set(strain);
     this.uploaded = false;
+  }
+
+  // The dense path's colours: the mesh shader's lighting (MESH_FS), at each
+  // particle, into this.colors (RGBA, 8 bits each).
+  shade(eye, range) {
+    const p = this.positions;
+    const nrm = this.normals;
+    const strain = this.strain;
+    const out = this.colors;
+    const [lx, ly, lz] = LIGHT;
+    const [c0, c1, c2] = COOL_WARM;
+    const lo = range[0];
+    const span = Math.max(range[1] - range[0], 1e-30);
+    for (let k = 0, a = 0, q = 0; k < this.n; k++, a += 3, q += 4) {
+      let nx = nrm[a], ny = nrm[a + 1], nz = nrm[a + 2];
+      const nl = Math.sqrt(nx * nx + ny * ny + nz * nz) || 1;
+      nx /= nl;
+      ny /= nl;
+      nz /= nl;
+      let vx = eye[0] - p[a], vy = eye[1] - p[a + 1], vz = eye[2] - p[a + 2];
+      const vl = Math.sqrt(vx * vx + vy * vy + vz * vz) || 1;
+      vx /= vl;
+      vy /= vl;
+      vz /= vl;
+      let head = nx * vx + ny * vy + nz * vz;
+      if (head < 0) {
+        // Two-sided: light the side we see.
+        nx = -nx;
+        ny = -ny;
+        nz = -nz;
+        head = -head;
+      }
+      const diff = Math.abs(nx * lx + ny * ly + nz * lz);
+      const hx = lx + vx, hy = ly + vy, hz = lz + vz;
+      const hl = Math.sqrt(hx * hx + hy * hy + hz * hz) || 1;
+      let spec = Math.max((nx * hx + ny * hy + nz * hz) / hl, 0);
+      spec *= spec; // ^2
+      spec *= spec; // ^4
+      spec *= spec; // ^8
+      spec *= spec; // ^16
+      spec *= spec; // ^32
+      let t = (strain[k] - lo) / span;
+      t = t < 0 ? 0 : t > 1 ? 1 : t;
+      const lower = t < 0.5;
+      const a0 = lower ? c0 : c1;
+      const a1 = lower ? c1 : c2;
+      const u = lower ? 2 * t : 2 * t - 1;
+      const light = AMBIENT + DIFFUSE * diff + HEADLIGHT * head;
+      const glint = SPECULAR * spec;
+      for (let d = 0; d < 3; d++) {
+        const c = (a0[d] + (a1[d] - a0[d]) * u) * light + glint;
+        out[q + d] = c >= 1 ? 255 : 255 * c + 0.5;
+      }
+      out[q + 3] = 255;
+    }
   }
 
   computeNormals() {
@@ -366,9 +511,11 @@ export class ClothGL {
   }
 
   // One picture. `s`: width and height of the drawing buffer in pixels,
-  // vp (the view-projection matrix), eye, range (of the colour scale),
-  // showParticles, showSprings, time (simulated, s: where moving obstacles
-  // are). Null vp: the background only.
+  // vp (the view-projection matrix), eye, pixels (the size on screen, in
+  // pixels, of a unit length at unit distance), range (of the colour
+  // scale), showParticles, showSprings, fullDetail (never the
+  // half-resolution mesh), time (simulated, s: where moving obstacles are).
+  // Null vp: the background only.
   draw(s) {
     const gl = this.gl;
     const c = this.canvas;
@@ -380,26 +527,59 @@ export class ClothGL {
     gl.clearColor(0.11, 0.12, 0.14, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     if (!this.n || !s.vp) return;
+    const dense = this.tri.length >= 3 * DENSE_TRIANGLES;
     if (!this.uploaded) {
       gl.bindBuffer(gl.ARRAY_BUFFER, this.posBuf);
       gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.positions);
-      gl.bindBuffer(gl.ARRAY_BUFFER, this.normBuf);
-      gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.normals);
-      gl.bindBuffer(gl.ARRAY_BUFFER, this.strainBuf);
-      gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.strain);
+      if (!dense) {
+        gl.bindBuffer(gl.ARRAY_BUFFER, this.normBuf);
+        gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.normals);
+        gl.bindBuffer(gl.ARRAY_BUFFER, this.strainBuf);
+        gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.strain);
+      }
       this.uploaded = true;
     }
+    if (dense) {
+      // The lighting depends on the eye and the colour scale's range: any
+      // picture may change them.
+      this.shade(s.eye, s.range);
+      gl.bindTexture(gl.TEXTURE_2D, this.colorTex);
+      gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, this.nx, this.ny, gl.RGBA, gl.UNSIGNED_BYTE, this.colors);
+    }
+    // Half resolution where that moves nothing by a pixel (lod.js): only
+    // for the whole grid (not once it tore) and unless full detail is asked.
+    this.drewCoarse =
+      dense &&
+      !!this.coarse &&
+      !s.fullDetail &&
+      s.pixels > 0 &&
+      this.tri.length === 3 * this.fullTriangles &&
+      coarseError(this.positions, this.leftOut, s.vp, s.pixels, LOD_TOLERANCE) <= LOD_TOLERANCE;
     gl.enable(gl.DEPTH_TEST);
     gl.disable(gl.CULL_FACE);
     this.drawSolids(s);
-    gl.enable(gl.POLYGON_OFFSET_FILL);
-    gl.polygonOffset(1, 1);
-    gl.useProgram(this.mesh.prog);
-    gl.uniformMatrix4fv(this.mesh.u.uMVP, false, s.vp);
-    gl.uniform2f(this.mesh.u.uRange, s.range[0], s.range[1]);
-    gl.uniform3f(this.mesh.u.uEye, s.eye[0], s.eye[1], s.eye[2]);
-    gl.bindVertexArray(this.meshVao);
-    gl.drawElements(gl.TRIANGLES, this.tri.length, this.indexType, 0);
+    // Pushed back only where the springs are drawn over it (a slope-scaled
+    // offset costs each triangle some work in software).
+    if (s.showSprings) {
+      gl.enable(gl.POLYGON_OFFSET_FILL);
+      gl.polygonOffset(1, 1);
+    }
+    if (dense) {
+      gl.useProgram(this.lit.prog);
+      gl.uniformMatrix4fv(this.lit.u.uMVP, false, s.vp);
+      gl.uniform1i(this.lit.u.uColors, 0);
+      gl.activeTexture(gl.TEXTURE0);
+      gl.bindTexture(gl.TEXTURE_2D, this.colorTex);
+      gl.bindVertexArray(this.drewCoarse ? this.coarseVao : this.litVao);
+    } else {
+      gl.useProgram(this.mesh.prog);
+      gl.uniformMatrix4fv(this.mesh.u.uMVP, false, s.vp);
+      gl.uniform2f(this.mesh.u.uRange, s.range[0], s.range[1]);
+      gl.uniform3f(this.mesh.u.uEye, s.eye[0], s.eye[1], s.eye[2]);
+      gl.bindVertexArray(this.meshVao);
+    }
+    const count = this.drewCoarse ? this.coarse.length : this.tri.length;
+    gl.drawElements(gl.TRIANGLES, count, this.indexType, 0);
     gl.disable(gl.POLYGON_OFFSET_FILL);
 
     const o = this.overlay;
@@ -428,8 +608,14 @@ export class ClothGL {
       gl.drawElements(gl.POINTS, this.pinIdx.length, gl.UNSIGNED_INT, 0);
     }
     gl.bindVertexArray(null);
-    // Hand the frame to the rasteriser now rather than when the page is
-    // composited: with software WebGL that wait is most of a frame.
+    // Hand the picture to the rasteriser now rather than when the page is
+    // composited. A flush alone is not enough: ANGLE keeps a render pass
+    // open across glFlush and submits it only when something waits on it
+    // (the compositor's read of the canvas, in software). A fence has to be
+    // submitted to be signalled, so with one the drawing starts here and
+    // runs while the page does other work.
+    if (this.fence) gl.deleteSync(this.fence);
+    this.fence = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
     gl.flush();
   }
 }

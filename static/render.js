@@ -7,7 +7,7 @@
 // picture is due.
 
 import { canvasSize } from "./canvas.js";
-import { ClothGL } from "./gl.js";
+import { ClothGL, COOL_WARM } from "./gl.js";
 import { FrameQueue } from "./frames.js";
 import { obstacleMeshes } from "./obstacles.js";
 
@@ -46,11 +46,26 @@ function mul(a, b) {
 
 const FOVY = (45 * Math.PI) / 180;
 
+// Run `f` as soon as the current task (a display frame) ends, ahead of the
+// page's other waiting tasks (network messages among them), where the
+// browser has a prioritised task scheduler.
+function afterFrame(f) {
+  if (globalThis.scheduler?.postTask) {
+    scheduler.postTask(f, { priority: "user-blocking" });
+  } else {
+    setTimeout(f, 0);
+  }
+}
+
 export class ClothView {
   constructor(canvas) {
     this.canvas = canvas;
     this.showParticles = false;
     this.showSprings = false;
+    // Never the half-resolution mesh (gl.js, lod.js); and how many pictures
+    // used it.
+    this.fullDetail = false;
+    this.coarseDrawn = 0;
     this.range = [0, 0];
     this.n = 0;
     this.cam = { target: [0, 0, 0], dist: 3, yaw: 0.35, pitch: 0.2 };
@@ -187,18 +202,35 @@ export class ClothView {
     return this.vp;
   }
 
-  // Once per display frame: the oldest waiting frame, and a picture if
-  // anything changed.
+  // Once per display frame (from requestAnimationFrame): if a frame is
+  // waiting or anything changed, a picture is due, and it is drawn in a task
+  // of its own straight after this display frame.
+  //
+  // Why not here: the page shows the canvas as it is at the end of the
+  // animation frame, and in software compositing it reads the canvas back
+  // then, waiting until the picture is finished. Drawn here, a picture's
+  // whole rasterisation falls inside that wait, on the main thread's
+  // critical path. Drawn just after, it rasterises while the page waits for
+  // the next display frame, and that frame's read finds it ready. The
+  // picture is one display frame later; each one drawn is still shown once.
   tick() {
+    if (this.pending) return;
     const [width, height] = canvasSize(this.canvas);
     if (!this.drawnSize || this.drawnSize[0] !== width || this.drawnSize[1] !== height) this.dirty = true;
+    if (!this.dirty && !this.queue.size) return;
+    this.pending = true;
+    afterFrame(() => this.drawNow());
+  }
+
+  // The picture tick() asked for: the oldest waiting frame, then a draw.
+  drawNow() {
+    this.pending = false;
     const frame = this.queue.next();
     if (frame) {
       this.drawing.update(frame[0], frame[1]);
       if (Number.isFinite(frame[2])) this.time = frame[2];
-      this.dirty = true;
     }
-    if (!this.dirty) return;
+    const [width, height] = canvasSize(this.canvas);
     this.dirty = false;
     this.drawnSize = [width, height];
     const state = {
@@ -206,12 +238,15 @@ export class ClothView {
       height,
       vp: this.n ? this.matrices() : null,
       eye: this.eye,
+      pixels: (0.5 * height) / Math.tan(FOVY / 2),
       range: this.range,
       showParticles: this.showParticles,
       showSprings: this.showSprings,
+      fullDetail: this.fullDetail,
       time: this.time,
     };
     this.drawing.draw(state);
+    if (this.drawing.drewCoarse) this.coarseDrawn++;
     this.onDrawn();
   }
 
@@ -255,9 +290,9 @@ export class ClothView {
   }
 }
 
-// The colour map on the CPU, for the colour bar (same stops as the shader).
+// The colour map on the CPU, for the colour bar (the shaders' stops).
 export function coolWarm(t) {
-  const c0 = [0.230, 0.299, 0.754], c1 = [0.865, 0.865, 0.865], c2 = [0.706, 0.016, 0.150];
+  const [c0, c1, c2] = COOL_WARM;
   const [a, b, s] = t < 0.5 ? [c0, c1, t * 2] : [c1, c2, t * 2 - 1];
   return a.map((v, d) => Math.round(255 * (v + (b[d] - v) * s)));
 }

@@ -41,6 +41,11 @@ const FILES: &[(&str, &str, &[u8])] = &[
         include_bytes!("../../static/gl.js"),
     ),
     (
+        "lod.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/lod.js"),
+    ),
+    (
         "obstacles.js",
         "text/javascript; charset=utf-8",
         include_bytes!("../../static/obstacles.js"),

@@ -5,12 +5,14 @@
 //   cargo build --release
 //   TELAR_BIN=target/release/telar node tests/e2e/bench-viewer.mjs [WINDOWS] [SECONDS]
 //
-// It prints each window's figure (frames drawn and received per second, and
-// the CPU time all chromium processes spent per frame drawn), then the
-// median. On a small shared machine the windows differ a lot: the CPU per
-// frame says more about the page's own cost than any single rate does.
-// Not a test: it asserts nothing about speed and fails only when the page
-// does (a console error, no frames).
+// It prints each window's figure (frames drawn and received per second, the
+// share of pictures drawn with the half-resolution mesh, and the CPU time
+// all chromium processes spent per frame drawn), then the median; first as
+// the viewer draws by default, then with "full mesh always" ticked (every
+// triangle in every picture). On a small shared machine the windows differ
+// a lot: the CPU per frame says more about the page's own cost than any
+// single rate does. Not a test: it asserts nothing about speed and fails
+// only when the page does (a console error, no frames).
 
 import { readdirSync, readFileSync } from "node:fs";
 import { resolve, dirname } from "node:path";
@@ -59,33 +61,47 @@ try {
   const size = await page.evaluate(() => [document.getElementById("gl").width, document.getElementById("gl").height]);
   const version = browser.browser()?.version() ?? "?";
   console.log(`viewer benchmark: preset large (64 x 64), canvas ${size[0]} x ${size[1]}, chromium ${version}, ${windows} windows of ${seconds} s`);
-  const rates = [];
-  const cpus = [];
-  for (let w = 0; w < windows; w++) {
-    const read = () => page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now()]);
-    const a = await read();
-    const c0 = chromiumCpuMs();
-    await page.waitForTimeout(seconds * 1000);
-    const b = await read();
-    const c1 = chromiumCpuMs();
-    const secs = (b[2] - a[2]) / 1000;
-    const drawn = (b[0] - a[0]) / secs;
-    const cpu = (c1 - c0) / Math.max(1, b[0] - a[0]);
-    rates.push(drawn);
-    cpus.push(cpu);
-    console.log(`  window ${w + 1}: ${drawn.toFixed(1)} frames drawn/s, ${((b[1] - a[1]) / secs).toFixed(1)} received/s, ${cpu.toFixed(1)} ms chromium CPU per frame drawn`);
-  }
+  const median = (xs) => xs.slice().sort((p, q) => p - q)[Math.floor(xs.length / 2)];
+  const measure = async (label) => {
+    const rates = [];
+    const cpus = [];
+    console.log(label);
+    for (let w = 0; w < windows; w++) {
+      const read = () =>
+        page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now(), window.telar.view.coarseDrawn]);
+      const a = await read();
+      const c0 = chromiumCpuMs();
+      await page.waitForTimeout(seconds * 1000);
+      const b = await read();
+      const c1 = chromiumCpuMs();
+      const secs = (b[2] - a[2]) / 1000;
+      const frames = b[0] - a[0];
+      const drawn = frames / secs;
+      const cpu = (c1 - c0) / Math.max(1, frames);
+      const half = (100 * (b[3] - a[3])) / Math.max(1, frames);
+      rates.push(drawn);
+      cpus.push(cpu);
+      console.log(
+        `  window ${w + 1}: ${drawn.toFixed(1)} frames drawn/s, ${((b[1] - a[1]) / secs).toFixed(1)} received/s, ` +
+          `${half.toFixed(0)}% at half resolution, ${cpu.toFixed(1)} ms chromium CPU per frame drawn`,
+      );
+    }
+    console.log(
+      `  median: ${median(rates).toFixed(1)} frames drawn/s (range ${Math.min(...rates).toFixed(1)}-${Math.max(...rates).toFixed(1)}), ` +
+        `${median(cpus).toFixed(1)} ms chromium CPU per frame`,
+    );
+    return rates;
+  };
+  const auto = await measure("as drawn by default (half resolution where no particle moves by 0.5 px):");
+  await page.check("#full-detail");
+  await page.waitForTimeout(1000);
+  const full = await measure("full mesh always:");
   // The share of the canvas the cloth covers: the cost of a picture grows with it.
   const png = await page.locator("#gl").screenshot();
   const { lit, total } = await pixelStats(page, png);
-  const cover = lit / total;
-  const median = (xs) => xs.slice().sort((p, q) => p - q)[Math.floor(xs.length / 2)];
-  console.log(
-    `median: ${median(rates).toFixed(1)} frames drawn/s (range ${Math.min(...rates).toFixed(1)}-${Math.max(...rates).toFixed(1)}), ` +
-      `${median(cpus).toFixed(1)} ms chromium CPU per frame; the cloth covers ${(100 * cover).toFixed(0)}% of the canvas`,
-  );
+  console.log(`the cloth covers ${((100 * lit) / total).toFixed(0)}% of the canvas`);
   if (problems.length) throw new Error(`the page reported errors: ${problems.join("; ")}`);
-  if (!rates.some((r) => r > 0)) throw new Error("no frames drawn");
+  if (![...auto, ...full].some((r) => r > 0)) throw new Error("no frames drawn");
 } finally {
   if (chromium) await chromium.close();
   server.stop();

@@ -32,6 +32,9 @@ export async function startServer(bin) {
     server.kill("SIGTERM");
     rmSync(dataDir, { recursive: true, force: true });
   };
+  // Not left running when this process ends some other way (an uncaught
+  // error, a failed browser close).
+  process.on("exit", () => server.kill("SIGTERM"));
   try {
     await new Promise((ok, fail) => {
       let err = "";
@@ -82,25 +85,57 @@ export async function launchChromium() {
   return { browser, close };
 }
 
-// Of a PNG screenshot (decoded in `page`): how many pixels differ from the
-// top-left one (the background), of how many, and a sample of every
-// thousandth pixel for telling two pictures apart.
-export function pixelStats(page, png) {
-  return page.evaluate(async (b64) => {
+// In the page: decode PNG screenshot `a64` (base64) and count its pixels
+// that differ from the top-left one (the background) by more than `tol` in
+// |dR| + |dG| + |dB|, those of them on its outline (a 4-neighbour is
+// background), and a sample of every thousandth pixel; with a second
+// screenshot `b64` of the same size, also how many pixels differ between
+// the two.
+async function analyse([a64, b64, tol]) {
+  const decode = async (b64) => {
     const img = new Image();
     img.src = "data:image/png;base64," + b64;
     await img.decode();
     const c = new OffscreenCanvas(img.width, img.height);
     const g = c.getContext("2d");
     g.drawImage(img, 0, 0);
-    const d = g.getImageData(0, 0, img.width, img.height).data;
-    const bg = [d[0], d[1], d[2]];
-    let lit = 0;
-    const sample = [];
-    for (let k = 0; k < d.length; k += 4) {
-      if (Math.abs(d[k] - bg[0]) + Math.abs(d[k + 1] - bg[1]) + Math.abs(d[k + 2] - bg[2]) > 24) lit++;
-      if (k % 4000 === 0) sample.push(d[k], d[k + 1], d[k + 2]);
+    return g.getImageData(0, 0, img.width, img.height);
+  };
+  const A = await decode(a64);
+  const B = b64 ? await decode(b64) : null;
+  if (B && (A.width !== B.width || A.height !== B.height)) throw new Error("screenshots of different sizes");
+  const { width: w, height: h } = A;
+  const a = A.data;
+  const far = (x, y, k) => Math.abs(x[k] - y[k]) + Math.abs(x[k + 1] - y[k + 1]) + Math.abs(x[k + 2] - y[k + 2]);
+  const lit = (k) => Math.abs(a[k] - a[0]) + Math.abs(a[k + 1] - a[1]) + Math.abs(a[k + 2] - a[2]) > tol;
+  let differ = 0;
+  let cloth = 0;
+  let outline = 0;
+  const sample = [];
+  for (let y = 0; y < h; y++) {
+    for (let x = 0; x < w; x++) {
+      const k = 4 * (y * w + x);
+      if (k % 4000 === 0) sample.push(a[k], a[k + 1], a[k + 2]);
+      if (B && far(a, B.data, k) > tol) differ++;
+      if (!lit(k)) continue;
+      cloth++;
+      const edge = (x > 0 && !lit(k - 4)) || (x + 1 < w && !lit(k + 4)) || (y > 0 && !lit(k - 4 * w)) || (y + 1 < h && !lit(k + 4 * w));
+      if (edge) outline++;
     }
-    return { lit, total: d.length / 4, sample };
-  }, png.toString("base64"));
+  }
+  return { lit: cloth, outline, differ, total: w * h, sample };
+}
+
+// Of a PNG screenshot: how many pixels differ from the top-left one (the
+// background), of how many, and a sample of every thousandth pixel for
+// telling two pictures apart.
+export function pixelStats(page, png, tol = 24) {
+  return page.evaluate(analyse, [png.toString("base64"), null, tol]);
+}
+
+// Two PNG screenshots of the same size: how many pixels differ, how many
+// differ from the background in the first (`lit`), and how many of those
+// are on its outline.
+export function pixelDiff(page, pngA, pngB, tol = 24) {
+  return page.evaluate(analyse, [pngA.toString("base64"), pngB.toString("base64"), tol]);
 }

@@ -11,7 +11,7 @@ import assert from "node:assert/strict";
 import { mkdirSync } from "node:fs";
 import { join, resolve, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
-import { startServer, launchChromium, pixelStats } from "./harness.mjs";
+import { startServer, launchChromium, pixelStats, pixelDiff } from "./harness.mjs";
 
 const here = dirname(fileURLToPath(import.meta.url));
 const root = resolve(here, "../..");
@@ -308,6 +308,47 @@ test("viewer: the spec's obstacles are drawn", async () => {
   await page.close();
   await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
   assert.deepEqual(problems, []);
+});
+
+test("viewer: the half-resolution mesh draws the full mesh's picture but for its outline", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  await page.setViewportSize({ width: 1400, height: 1000 });
+  const id = await createFromPreset(page, "large");
+  await page.evaluate(() => window.telar.setCanvasSize(1024, 768));
+  await page.waitForTimeout(1500);
+  await page.click("#pause");
+  await until("paused", () => page.evaluate(() => window.telar.status === "paused"));
+  await page.waitForTimeout(300);
+  // One picture each way of the same paused frame.
+  const picture = async (full, file) => {
+    await page.setChecked("#full-detail", full);
+    const n = await page.evaluate(() => {
+      window.telar.view.dirty = true;
+      return window.telar.framesDrawn;
+    });
+    await page.waitForFunction((n) => window.telar.framesDrawn > n, n);
+    // Drawn just after a display frame, shown at the next one.
+    await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
+    const coarse = await page.evaluate(() => window.telar.view.drawing.drewCoarse);
+    return { coarse, png: await page.locator("#gl").screenshot({ path: join(shots, file) }) };
+  };
+  const half = await picture(false, "lod-half.png");
+  const full = await picture(true, "lod-full.png");
+  assert.equal(half.coarse, true, "the hanging sheet, far off, is within half a pixel of its coarse mesh");
+  assert.equal(full.coarse, false, "full mesh always draws every triangle");
+  const d = await pixelDiff(page, full.png, half.png);
+  console.log(
+    `half resolution against full: ${d.differ} of ${d.total} pixels differ ` +
+      `(the cloth covers ${d.lit}, ${d.outline} of them on its outline)`,
+  );
+  // No particle moves by half a pixel and the colours are the same texture,
+  // so only pixels on the outline may change.
+  assert.ok(d.lit > 0.1 * d.total, `the cloth is drawn (${d.lit} pixels)`);
+  assert.ok(d.differ <= d.outline, `${d.differ} pixels differ, more than the outline's ${d.outline}`);
+  assert.deepEqual(problems, []);
+  await page.close();
+  await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
 });
 
 test("viewer: frames drawn per second, 64 x 64 at 60 fps on 1024 x 768", async () => {
