@@ -569,21 +569,31 @@ function colorbar() {
 
 // The charts and the colour bar's label change at most CHART_HZ times a
 // second: a redrawn chart is page area the compositor has to redraw, and at
-// the cloth's 60 frames a second that competes with the 3D view.
+// the cloth's 60 frames a second that competes with the 3D view. They are
+// drawn in a task of their own, not in the display frame's callback, where
+// a few milliseconds of path stroking in software would hold that frame up.
 const CHART_HZ = 10;
 let lastCharts = -Infinity;
+let chartsDue = false;
 let cbText = "";
+
+function drawCharts() {
+  chartsDue = false;
+  energy.draw();
+  sep.draw();
+  const text = `${fmt(view.range[1])} J`;
+  if (text !== cbText) $("cb-hi").textContent = cbText = text;
+}
 
 function loop(now) {
   view.tick();
   while (drawTimes.length && drawTimes[0] < now - 1000) drawTimes.shift();
   telar.fps = drawTimes.length;
-  if (now - lastCharts >= 1000 / CHART_HZ - 1) {
+  if (now - lastCharts >= 1000 / CHART_HZ - 1 && !chartsDue) {
     lastCharts = now;
-    energy.draw();
-    sep.draw();
-    const text = `${fmt(view.range[1])} J`;
-    if (text !== cbText) $("cb-hi").textContent = cbText = text;
+    chartsDue = true;
+    if (globalThis.scheduler?.postTask) scheduler.postTask(drawCharts, { priority: "user-visible" });
+    else setTimeout(drawCharts, 0);
   }
   requestAnimationFrame(loop);
 }

@@ -76,10 +76,12 @@ export class Chart {
       g.strokeStyle = s.color;
       g.lineWidth = 1.5;
       g.beginPath();
-      for (let p = 0; p < n; p++) {
+      let started = false;
+      for (const p of columnPoints(n, (p) => X(this.t[p]), (p) => Y(a[p]))) {
         const x = X(this.t[p]), y = Y(a[p]);
-        if (p === 0) g.moveTo(x, y);
+        if (!started) g.moveTo(x, y);
         else g.lineTo(x, y);
+        started = true;
       }
       g.stroke();
     });
@@ -93,6 +95,40 @@ export class Chart {
       x += g.measureText(s.label).width + 26;
     }
   }
+}
+
+// Of a line through points 0..n-1 at (x(p), y(p)) in pixels, x not
+// decreasing: the indices worth drawing. In each pixel-wide column, the
+// first, the lowest, the highest and the last point, in order; the line
+// through them covers the same pixels as the line through all of them,
+// and a chart of thousands of points costs a few per column (the M4
+// aggregation of Jugel et al., VLDB 2014). Points with a
+// non-finite y are left out.
+export function columnPoints(n, x, y) {
+  const out = [];
+  let col = null;
+  let first = -1, low = -1, high = -1, last = -1;
+  const close = () => {
+    if (first < 0) return;
+    const keep = [first, low, high, last].sort((p, q) => p - q);
+    for (let k = 0; k < keep.length; k++) if (k === 0 || keep[k] !== keep[k - 1]) out.push(keep[k]);
+  };
+  for (let p = 0; p < n; p++) {
+    const v = y(p);
+    if (!Number.isFinite(v)) continue;
+    const c = Math.floor(x(p));
+    if (c !== col) {
+      close();
+      col = c;
+      first = low = high = last = p;
+      continue;
+    }
+    if (v < y(low)) low = p;
+    if (v > y(high)) high = p;
+    last = p;
+  }
+  close();
+  return out;
 }
 
 export function fmt(v) {
