@@ -526,7 +526,7 @@ function renderStatus() {
     parts.push(`t = ${telar.lastTime.toFixed(3)} s`);
     parts.push(`step ${Math.max(0, telar.lastStep)}`);
     if (s) parts.push(`realtime ×${s.realtime_factor.toFixed(2)}`);
-    parts.push(`${telar.fps.toFixed(0)} fps drawn`);
+    parts.push(`${telar.fps.toFixed(0)} fps drawn${view?.drawing?.drewCoarse ? " (half-resolution mesh)" : ""}`);
     parts.push(`${telar.status || "connecting"}${telar.connected ? "" : " (not connected)"}`);
   }
   $("status-line").textContent = parts.join(" · ");
