@@ -264,7 +264,11 @@ test("viewer: every preset is accepted and drawn", async () => {
   await page.selectOption("#integrator", "implicit_euler");
   assert.match(await page.inputValue("#spec"), /"method": "implicit_euler"/);
   await page.click("#create");
-  await page.waitForFunction((old) => window.telar.sessionId !== old && window.telar.framesDrawn > 3, previous, { timeout: 15000 });
+  // framesDrawn counts on from the last session: the new one's hello (join
+  // clears the last) says the stream has begun.
+  await page.waitForFunction((old) => window.telar.sessionId !== old && window.telar.hello && window.telar.framesDrawn > 3, previous, {
+    timeout: 15000,
+  });
   const id = await page.evaluate(() => window.telar.sessionId);
   await fetch(`${base}/api/v1/sessions/${previous}`, { method: "DELETE" });
   previous = id;
