@@ -2,7 +2,7 @@
 // State for tests and the curious is on window.telar.
 
 import { PRESETS } from "./presets.js";
-import { ClothView, coolWarm } from "./render.js";
+import { afterFrame, ClothView, coolWarm } from "./render.js";
 import { Chart, fmt } from "./charts.js";
 
 const $ = (id) => document.getElementById(id);
@@ -592,8 +592,7 @@ function loop(now) {
   if (now - lastCharts >= 1000 / CHART_HZ - 1 && !chartsDue) {
     lastCharts = now;
     chartsDue = true;
-    if (globalThis.scheduler?.postTask) scheduler.postTask(drawCharts, { priority: "user-visible" });
-    else setTimeout(drawCharts, 0);
+    afterFrame(drawCharts, "user-visible");
   }
   requestAnimationFrame(loop);
 }

@@ -46,12 +46,13 @@ function mul(a, b) {
 
 const FOVY = (45 * Math.PI) / 180;
 
-// Run `f` as soon as the current task (a display frame) ends, ahead of the
-// page's other waiting tasks (network messages among them), where the
+// Run `f` in a task of its own once the current one (a display frame)
+// ends: at "user-blocking" priority ahead of the page's other waiting tasks
+// (network messages among them), at "user-visible" among them, where the
 // browser has a prioritised task scheduler.
-function afterFrame(f) {
+export function afterFrame(f, priority = "user-blocking") {
   if (globalThis.scheduler?.postTask) {
-    scheduler.postTask(f, { priority: "user-blocking" });
+    scheduler.postTask(f, { priority });
   } else {
     setTimeout(f, 0);
   }
