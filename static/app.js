@@ -526,7 +526,8 @@ function renderStatus() {
     parts.push(`t = ${telar.lastTime.toFixed(3)} s`);
     parts.push(`step ${Math.max(0, telar.lastStep)}`);
     if (s) parts.push(`realtime ×${s.realtime_factor.toFixed(2)}`);
-    parts.push(`${telar.fps.toFixed(0)} fps drawn${view?.drawing?.drewCoarse ? " (half-resolution mesh)" : ""}`);
+    const g = view?.drawing;
+    parts.push(`${telar.fps.toFixed(0)} fps drawn${g?.simplified ? ` (simplified mesh, ${g.trianglesDrawn} triangles)` : ""}`);
     parts.push(`${telar.status || "connecting"}${telar.connected ? "" : " (not connected)"}`);
   }
   $("status-line").textContent = parts.join(" · ");

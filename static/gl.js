@@ -2,7 +2,7 @@
 // and one draw call per layer. It knows nothing of the camera or the page:
 // each draw gets its matrices and sizes.
 
-import { coarseError, coarseTriangles, leftOut } from "./lod.js";
+import { AdaptiveMesh } from "./lod.js";
 
 // The light and the colour map, shared by the shaders and the CPU's
 // per-vertex lighting below (and the colour bar, through render.js).
@@ -26,16 +26,18 @@ const SPECULAR = 0.12;
 const vec3 = (c) => `vec3(${c.map((x) => x.toFixed(6)).join(", ")})`;
 
 // From this many triangles on, the cloth is lit per particle, on the CPU,
-// rather than per pixel, and may be drawn at half resolution (lod.js). Per
+// rather than per pixel, and may be drawn simplified (lod.js). Per
 // particle and per pixel lighting look alike once triangles are a few
 // pixels across, which is what dense meshes have at any ordinary zoom; and
 // in software WebGL the per-pixel shader takes about a third of a 64 x 64
 // cloth's drawing time (README, "Drawing rate").
 export const DENSE_TRIANGLES = 2048;
 
-// The half-resolution mesh is drawn only where it puts every particle it
-// leaves out within this many pixels of where the full mesh has it.
+// The simplified mesh puts every particle within this many pixels of where
+// the full mesh has it, and its colour within COLOR_TOLERANCE levels (of
+// 255, in each of red, green and blue) of the particle's own.
 export const LOD_TOLERANCE = 0.5;
+export const COLOR_TOLERANCE = 2;
 
 const MESH_VS = `#version 300 es
 layout(location = 0) in vec3 aPos;
@@ -78,26 +80,25 @@ void main() {
   outColor = vec4(base * (${AMBIENT.toFixed(3)} + ${DIFFUSE.toFixed(3)} * diff + ${HEADLIGHT.toFixed(3)} * head) + vec3(${SPECULAR.toFixed(3)}) * spec, 1.0);
 }`;
 
-// A dense mesh: each particle's colour, lit on the CPU (ClothGL.shade), in
-// an nx x ny texture, and each vertex at its particle's texel centre. The
-// full mesh and the half-resolution one sample the same colours.
+// A dense mesh: each particle's colour, lit on the CPU (ClothGL.shade), as
+// a vertex colour, interpolated across the triangles (the full mesh's or
+// the simplified one's).
 const LIT_VS = `#version 300 es
 layout(location = 0) in vec3 aPos;
-layout(location = 1) in vec2 aUV;
+layout(location = 1) in vec4 aColor;
 uniform mat4 uMVP;
-out vec2 vUV;
+out vec4 vColor;
 void main() {
   gl_Position = uMVP * vec4(aPos, 1.0);
-  vUV = aUV;
+  vColor = aColor;
 }`;
 
 const LIT_FS = `#version 300 es
 precision mediump float;
-in vec2 vUV;
-uniform sampler2D uColors;
+in vec4 vColor;
 out vec4 outColor;
 void main() {
-  outColor = texture(uColors, vUV);
+  outColor = vColor;
 }`;
 
 const OVERLAY_VS = `#version 300 es
@@ -250,9 +251,7 @@ export class ClothGL {
     this.Index = Index;
     this.tri = new Index(triangles);
     this.fullTriangles = 2 * Math.max(0, nx - 1) * Math.max(0, ny - 1);
-    const coarse = coarseTriangles(nx, ny);
-    this.coarse = coarse && new Index(coarse);
-    this.leftOut = coarse && leftOut(nx, ny);
+    this.lod = new AdaptiveMesh(nx, ny);
     this.positions = new Float32Array(3 * n);
     this.normals = new Float32Array(3 * n);
     this.strain = new Float32Array(n);
@@ -279,19 +278,12 @@ export class ClothGL {
     this.posBuf = buf(gl.ARRAY_BUFFER, this.positions, gl.DYNAMIC_DRAW);
     this.normBuf = buf(gl.ARRAY_BUFFER, this.normals, gl.DYNAMIC_DRAW);
     this.strainBuf = buf(gl.ARRAY_BUFFER, this.strain, gl.DYNAMIC_DRAW);
-    const uv = new Float32Array(2 * n);
-    for (let j = 0; j < ny; j++) {
-      for (let i = 0; i < nx; i++) {
-        uv[2 * (j * nx + i)] = (i + 0.5) / nx;
-        uv[2 * (j * nx + i) + 1] = (j + 0.5) / ny;
-      }
-    }
-    this.uvBuf = buf(gl.ARRAY_BUFFER, uv, gl.STATIC_DRAW);
+    this.colorBuf = buf(gl.ARRAY_BUFFER, this.colors, gl.DYNAMIC_DRAW);
     this.pinBuf = buf(gl.ARRAY_BUFFER, this.pinnedFlags, gl.DYNAMIC_DRAW);
-    const attr = (loc, b, size) => {
+    const attr = (loc, b, size, type = gl.FLOAT) => {
       gl.bindBuffer(gl.ARRAY_BUFFER, b);
       gl.enableVertexAttribArray(loc);
-      gl.vertexAttribPointer(loc, size, gl.FLOAT, false, 0, 0);
+      gl.vertexAttribPointer(loc, size, type, type !== gl.FLOAT, 0, 0);
     };
     this.meshVao = gl.createVertexArray();
     gl.bindVertexArray(this.meshVao);
@@ -299,25 +291,17 @@ export class ClothGL {
     attr(1, this.normBuf, 3);
     attr(2, this.strainBuf, 1);
     this.triBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.tri, gl.STATIC_DRAW);
-    // The same triangles lit per particle, and the half-resolution ones.
+    // The same triangles lit per particle, and the simplified ones.
     this.litVao = gl.createVertexArray();
     gl.bindVertexArray(this.litVao);
     attr(0, this.posBuf, 3);
-    attr(1, this.uvBuf, 2);
+    attr(1, this.colorBuf, 4, gl.UNSIGNED_BYTE);
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.triBuf);
-    this.coarseVao = gl.createVertexArray();
-    gl.bindVertexArray(this.coarseVao);
+    this.lodVao = gl.createVertexArray();
+    gl.bindVertexArray(this.lodVao);
     attr(0, this.posBuf, 3);
-    attr(1, this.uvBuf, 2);
-    this.coarseBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.coarse || new Uint16Array(0), gl.STATIC_DRAW);
-    if (this.colorTex) gl.deleteTexture(this.colorTex);
-    this.colorTex = gl.createTexture();
-    gl.bindTexture(gl.TEXTURE_2D, this.colorTex);
-    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, nx, ny, 0, gl.RGBA, gl.UNSIGNED_BYTE, this.colors);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
+    attr(1, this.colorBuf, 4, gl.UNSIGNED_BYTE);
+    this.lodBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.lod.indices, gl.DYNAMIC_DRAW);
     this.pointVao = gl.createVertexArray();
     gl.bindVertexArray(this.pointVao);
     attr(0, this.posBuf, 3);
@@ -336,8 +320,8 @@ export class ClothGL {
     gl.vertexAttrib1f(1, 0);
     this.lineBuf = buf(gl.ELEMENT_ARRAY_BUFFER, lines, gl.STATIC_DRAW);
     gl.bindVertexArray(null);
-    this.buffers = [this.posBuf, this.normBuf, this.strainBuf, this.uvBuf, this.pinBuf, this.pinIdxBuf, this.triBuf, this.coarseBuf, this.lineBuf];
-    this.vaos = [this.meshVao, this.litVao, this.coarseVao, this.pointVao, this.pinVao, this.lineVao];
+    this.buffers = [this.posBuf, this.normBuf, this.strainBuf, this.colorBuf, this.pinBuf, this.pinIdxBuf, this.triBuf, this.lodBuf, this.lineBuf];
+    this.vaos = [this.meshVao, this.litVao, this.lodVao, this.pointVao, this.pinVao, this.lineVao];
     this.setPinned([]);
   }
 
@@ -514,7 +498,7 @@ export class ClothGL {
   // vp (the view-projection matrix), eye, pixels (the size on screen, in
   // pixels, of a unit length at unit distance), range (of the colour
   // scale), showParticles, showSprings, fullDetail (never the
-  // half-resolution mesh), time (simulated, s: where moving obstacles are).
+  // simplified mesh), time (simulated, s: where moving obstacles are).
   // Null vp: the background only.
   draw(s) {
     const gl = this.gl;
@@ -543,18 +527,25 @@ export class ClothGL {
       // The lighting depends on the eye and the colour scale's range: any
       // picture may change them.
       this.shade(s.eye, s.range);
-      gl.bindTexture(gl.TEXTURE_2D, this.colorTex);
-      gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, this.nx, this.ny, gl.RGBA, gl.UNSIGNED_BYTE, this.colors);
+      gl.bindBuffer(gl.ARRAY_BUFFER, this.colorBuf);
+      gl.bufferSubData(gl.ARRAY_BUFFER, 0, this.colors);
     }
-    // Half resolution where that moves nothing by a pixel (lod.js): only
-    // for the whole grid (not once it tore) and unless full detail is asked.
-    this.drewCoarse =
-      dense &&
-      !!this.coarse &&
-      !s.fullDetail &&
-      s.pixels > 0 &&
-      this.tri.length === 3 * this.fullTriangles &&
-      coarseError(this.positions, this.leftOut, s.vp, s.pixels, LOD_TOLERANCE) <= LOD_TOLERANCE;
+    // Simplified where that changes the picture by less than LOD_TOLERANCE
+    // and COLOR_TOLERANCE (lod.js): only for the whole grid (not once it
+    // tore) and unless full detail is asked.
+    let count = this.tri.length;
+    this.simplified = false;
+    if (dense && !s.fullDetail && s.pixels > 0 && this.tri.length === 3 * this.fullTriangles) {
+      const idx = this.lod.build(this.positions, this.colors, s.vp, s.pixels, LOD_TOLERANCE, COLOR_TOLERANCE);
+      if (idx.length < count) {
+        count = idx.length;
+        this.simplified = true;
+        gl.bindVertexArray(this.lodVao);
+        gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, idx);
+        gl.bindVertexArray(null);
+      }
+    }
+    this.trianglesDrawn = count / 3;
     gl.enable(gl.DEPTH_TEST);
     gl.disable(gl.CULL_FACE);
     this.drawSolids(s);
@@ -567,10 +558,7 @@ export class ClothGL {
     if (dense) {
       gl.useProgram(this.lit.prog);
       gl.uniformMatrix4fv(this.lit.u.uMVP, false, s.vp);
-      gl.uniform1i(this.lit.u.uColors, 0);
-      gl.activeTexture(gl.TEXTURE0);
-      gl.bindTexture(gl.TEXTURE_2D, this.colorTex);
-      gl.bindVertexArray(this.drewCoarse ? this.coarseVao : this.litVao);
+      gl.bindVertexArray(this.simplified ? this.lodVao : this.litVao);
     } else {
       gl.useProgram(this.mesh.prog);
       gl.uniformMatrix4fv(this.mesh.u.uMVP, false, s.vp);
@@ -578,7 +566,6 @@ export class ClothGL {
       gl.uniform3f(this.mesh.u.uEye, s.eye[0], s.eye[1], s.eye[2]);
       gl.bindVertexArray(this.meshVao);
     }
-    const count = this.drewCoarse ? this.coarse.length : this.tri.length;
     gl.drawElements(gl.TRIANGLES, count, this.indexType, 0);
     gl.disable(gl.POLYGON_OFFSET_FILL);
 

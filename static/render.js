@@ -63,10 +63,11 @@ export class ClothView {
     this.canvas = canvas;
     this.showParticles = false;
     this.showSprings = false;
-    // Never the half-resolution mesh (gl.js, lod.js); and how many pictures
-    // used it.
+    // Never the simplified mesh (gl.js, lod.js); how many pictures used it,
+    // and how many triangles all pictures drew.
     this.fullDetail = false;
-    this.coarseDrawn = 0;
+    this.simplifiedDrawn = 0;
+    this.trianglesDrawn = 0;
     this.range = [0, 0];
     this.n = 0;
     this.cam = { target: [0, 0, 0], dist: 3, yaw: 0.35, pitch: 0.2 };
@@ -247,7 +248,8 @@ export class ClothView {
       time: this.time,
     };
     this.drawing.draw(state);
-    if (this.drawing.drewCoarse) this.coarseDrawn++;
+    if (this.drawing.simplified) this.simplifiedDrawn++;
+    this.trianglesDrawn += this.drawing.trianglesDrawn || 0;
     this.onDrawn();
   }
 

@@ -6,7 +6,8 @@
 //   TELAR_BIN=target/release/telar node tests/e2e/bench-viewer.mjs [WINDOWS] [SECONDS]
 //
 // It prints each window's figure (frames drawn and received per second, the
-// share of pictures drawn with the half-resolution mesh, and the CPU time
+// share of pictures drawn with the simplified mesh and the triangles drawn
+// a picture, and the CPU time
 // all chromium processes spent per frame drawn), then the median; first as
 // the viewer draws by default, then with "full mesh always" ticked (every
 // triangle in every picture). On a small shared machine the windows differ
@@ -68,7 +69,7 @@ try {
     console.log(label);
     for (let w = 0; w < windows; w++) {
       const read = () =>
-        page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now(), window.telar.view.coarseDrawn]);
+        page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now(), window.telar.view.simplifiedDrawn, window.telar.view.trianglesDrawn]);
       const a = await read();
       const c0 = chromiumCpuMs();
       await page.waitForTimeout(seconds * 1000);
@@ -78,12 +79,13 @@ try {
       const frames = b[0] - a[0];
       const drawn = frames / secs;
       const cpu = (c1 - c0) / Math.max(1, frames);
-      const half = (100 * (b[3] - a[3])) / Math.max(1, frames);
+      const simplified = (100 * (b[3] - a[3])) / Math.max(1, frames);
+      const triangles = (b[4] - a[4]) / Math.max(1, frames);
       rates.push(drawn);
       cpus.push(cpu);
       console.log(
         `  window ${w + 1}: ${drawn.toFixed(1)} frames drawn/s, ${((b[1] - a[1]) / secs).toFixed(1)} received/s, ` +
-          `${half.toFixed(0)}% at half resolution, ${cpu.toFixed(1)} ms chromium CPU per frame drawn`,
+          `${simplified.toFixed(0)}% simplified, ${triangles.toFixed(0)} triangles a picture, ${cpu.toFixed(1)} ms chromium CPU per frame drawn`,
       );
     }
     console.log(
@@ -92,7 +94,7 @@ try {
     );
     return rates;
   };
-  const auto = await measure("as drawn by default (half resolution where no particle moves by 0.5 px):");
+  const auto = await measure("as drawn by default (simplified where no particle moves by 0.5 px nor its colour by 2 levels):");
   await page.check("#full-detail");
   await page.waitForTimeout(1000);
   const full = await measure("full mesh always:");

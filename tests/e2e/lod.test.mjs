@@ -1,148 +1,284 @@
-// The half-resolution mesh of static/lod.js, checked without a browser:
-// its triangles cover the grid, every particle is on it or measured against
-// it, and coarseError is the distance to the coarse surface computed
-// independently (barycentric interpolation in the coarse triangles).
+// The simplified mesh of static/lod.js, checked without a browser: its
+// triangles tile the grid with no cracks, and the surface and colours they
+// draw are within the tolerances of the full mesh's, checked against an
+// independent reference at every particle and at random points in every
+// cell.
 //
 //   node --test tests/e2e/lod.test.mjs
 
 import { test } from "node:test";
 import assert from "node:assert/strict";
-import { coarseError, coarseTriangles, leftOut } from "../../static/lod.js";
+import { AdaptiveMesh } from "../../static/lod.js";
 
 const SIZES = [
+  [2, 2],
   [3, 3],
   [4, 7],
   [10, 10],
   [15, 8],
+  [33, 20],
   [64, 64],
-  [65, 33],
+  [65, 65],
 ];
 
-// A grid at spacing h on z = 0 (plus `bump`), particle k = j nx + i.
-function grid(nx, ny, h, bump = () => 0) {
-  const p = new Float64Array(3 * nx * ny);
+// A grid at spacing h on z = 0 plus `bump`, particle k = j nx + i, and its
+// colours (`paint`, RGB for each particle; alpha 255).
+function grid(nx, ny, h, bump = () => 0, paint = () => [128, 128, 128]) {
+  const p = new Float32Array(3 * nx * ny);
+  const c = new Uint8Array(4 * nx * ny);
   for (let j = 0; j < ny; j++) {
     for (let i = 0; i < nx; i++) {
-      const k = 3 * (j * nx + i);
-      p[k] = i * h;
-      p[k + 1] = j * h;
-      p[k + 2] = bump(i, j);
+      const k = j * nx + i;
+      p[3 * k] = i * h;
+      p[3 * k + 1] = j * h;
+      p[3 * k + 2] = bump(i, j);
+      c.set([...paint(i, j), 255], 4 * k);
     }
   }
-  return p;
+  return { p, c };
 }
 
-// Looking down the z axis from distance d at the grid's centre: w = d - z.
+// Looking down the z axis from distance d at (cx, cy): w = d - z.
 function camera(cx, cy, d, f) {
-  // Column-major: x' = f (x - cx), y' = f (y - cy), w = d - z.
   return new Float64Array([f, 0, 0, 0, 0, f, 0, 0, 0, 0, 0, -1, -f * cx, -f * cy, 0, d]);
 }
 
-function area(p, a, b, c) {
-  const u = [p[3 * b] - p[3 * a], p[3 * b + 1] - p[3 * a + 1]];
-  const v = [p[3 * c] - p[3 * a], p[3 * c + 1] - p[3 * a + 1]];
-  return Math.abs(u[0] * v[1] - u[1] * v[0]) / 2;
+const ij = (k, nx) => [k % nx, Math.floor(k / nx)];
+
+// Signed area, in cells, of a triangle of particles, in grid coordinates.
+function gridArea(nx, a, b, c) {
+  const [ai, aj] = ij(a, nx);
+  const [bi, bj] = ij(b, nx);
+  const [ci, cj] = ij(c, nx);
+  return ((bi - ai) * (cj - aj) - (ci - ai) * (bj - aj)) / 2;
 }
 
-test("the coarse triangles tile the same rectangle as the full ones, a quarter as many", () => {
-  for (const [nx, ny] of SIZES) {
-    const tri = coarseTriangles(nx, ny);
-    const p = grid(nx, ny, 0.1);
-    let sum = 0;
-    for (let t = 0; t < tri.length; t += 3) {
-      const a = area(p, tri[t], tri[t + 1], tri[t + 2]);
-      assert.ok(a > 0, `${nx} x ${ny}: a degenerate triangle`);
-      sum += a;
+// Each edge's triangles: an edge inside the grid must be shared by exactly
+// two triangles and one on its border belong to one. A T-junction (a
+// vertex on another triangle's edge) or a crack leaves an inner edge with
+// one triangle.
+function checkWatertight(tri, nx, ny, label) {
+  const edges = new Map();
+  for (let t = 0; t < tri.length; t += 3) {
+    for (let e = 0; e < 3; e++) {
+      const a = tri[t + e];
+      const b = tri[t + ((e + 1) % 3)];
+      const key = Math.min(a, b) * nx * ny + Math.max(a, b);
+      edges.set(key, (edges.get(key) || 0) + 1);
     }
-    const whole = (nx - 1) * (ny - 1) * 0.01;
-    assert.ok(Math.abs(sum - whole) < 1e-9 * whole, `${nx} x ${ny}: area ${sum} against ${whole}`);
-    const qx = Math.ceil((nx - 1) / 2);
-    const qy = Math.ceil((ny - 1) / 2);
-    assert.equal(tri.length / 3, 2 * qx * qy, `${nx} x ${ny}`);
   }
-  assert.equal(coarseTriangles(2, 9), null);
-  assert.equal(coarseTriangles(9, 2), null);
-});
+  for (const [key, n] of edges) {
+    const a = Math.floor(key / (nx * ny));
+    const b = key % (nx * ny);
+    const [ai, aj] = ij(a, nx);
+    const [bi, bj] = ij(b, nx);
+    const border =
+      (ai === bi && (ai === 0 || ai === nx - 1)) || (aj === bj && (aj === 0 || aj === ny - 1));
+    assert.equal(n, border ? 1 : 2, `${label}: edge (${ai}, ${aj})-(${bi}, ${bj}) has ${n} triangles`);
+  }
+}
 
-test("every particle is a coarse vertex or left out, never both", () => {
-  for (const [nx, ny] of SIZES) {
-    const used = new Set(coarseTriangles(nx, ny));
-    const out = leftOut(nx, ny);
-    const seen = new Set();
-    for (let t = 0; t < out.length; t += 3) {
-      const [k, a, b] = [out[t], out[t + 1], out[t + 2]];
-      assert.ok(!used.has(k), `${nx} x ${ny}: ${k} is on the coarse mesh and left out`);
-      assert.ok(used.has(a) && used.has(b), `${nx} x ${ny}: ${k}'s ends are not coarse vertices`);
-      assert.ok(!seen.has(k));
-      seen.add(k);
+function checkTiles(tri, nx, ny, label) {
+  let sum = 0;
+  for (let t = 0; t < tri.length; t += 3) {
+    const a = Math.abs(gridArea(nx, tri[t], tri[t + 1], tri[t + 2]));
+    assert.ok(a > 0, `${label}: a degenerate triangle`);
+    sum += a;
+  }
+  assert.equal(sum, (nx - 1) * (ny - 1), `${label}: the triangles' area`);
+  checkWatertight(tri, nx, ny, label);
+}
+
+// The surface and colour of a triangle list at grid point (u, v):
+// barycentric in the triangle that holds it, found by search.
+function at(tri, nx, p, c, u, v) {
+  for (let t = 0; t < tri.length; t += 3) {
+    const [x0, y0] = ij(tri[t], nx);
+    const [x1, y1] = ij(tri[t + 1], nx);
+    const [x2, y2] = ij(tri[t + 2], nx);
+    const det = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
+    const l1 = ((u - x0) * (y2 - y0) - (x2 - x0) * (v - y0)) / det;
+    const l2 = ((x1 - x0) * (v - y0) - (u - x0) * (y1 - y0)) / det;
+    const l0 = 1 - l1 - l2;
+    if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9) continue;
+    const w = [l0, l1, l2];
+    const k = [tri[t], tri[t + 1], tri[t + 2]];
+    const pos = [0, 1, 2].map((d) => w.reduce((s, wi, e) => s + wi * p[3 * k[e] + d], 0));
+    const col = [0, 1, 2].map((d) => w.reduce((s, wi, e) => s + wi * c[4 * k[e] + d], 0));
+    return { pos, col };
+  }
+  throw new Error(`no triangle holds (${u}, ${v})`);
+}
+
+// The full mesh: each cell split along its p00-p11 diagonal.
+function fullMesh(nx, ny) {
+  const out = [];
+  for (let j = 0; j + 1 < ny; j++) {
+    for (let i = 0; i + 1 < nx; i++) {
+      const k = j * nx + i;
+      out.push(k, k + nx, k + nx + 1, k, k + nx + 1, k + 1);
     }
-    assert.equal(used.size + seen.size, nx * ny, `${nx} x ${ny}`);
   }
-});
+  return out;
+}
 
-test("a flat grid at uniform spacing loses nothing at half resolution", () => {
-  for (const [nx, ny] of SIZES) {
-    const p = grid(nx, ny, 0.05);
-    const vp = camera((nx - 1) * 0.025, (ny - 1) * 0.025, 3, 2.4);
-    assert.ok(coarseError(p, leftOut(nx, ny), vp, 400) < 1e-9, `${nx} x ${ny}`);
-  }
-});
-
-// The reference: each left-out particle against the coarse triangle that
-// holds its (i, j), interpolated barycentrically there.
-function reference(p, nx, ny, vp, pixels) {
-  const line = (n) => {
-    const out = [];
-    for (let i = 0; i < n; i += 2) out.push(i);
-    if (out[out.length - 1] !== n - 1) out.push(n - 1);
-    return out;
+// The largest gap between the simplified and the full mesh, in pixels (at
+// the full surface's depth) and in colour levels, over every particle and
+// `samples` random points in every cell.
+function gaps(tri, nx, ny, p, c, vp, pixels, samples, seed = 1) {
+  let s = seed;
+  const rand = () => ((s = (s * 16807) % 2147483647) - 1) / 2147483646;
+  const full = fullMesh(nx, ny);
+  // Which cell's two triangles: the full mesh's search, restricted.
+  const fullAt = (u, v) => {
+    const i = Math.min(Math.floor(u), nx - 2);
+    const j = Math.min(Math.floor(v), ny - 2);
+    const t = 6 * (j * (nx - 1) + i);
+    return at(full.slice(t, t + 6), nx, p, c, u, v);
   };
-  const is = line(nx);
-  const js = line(ny);
-  const at = (i, j) => [0, 1, 2].map((d) => p[3 * (j * nx + i) + d]);
-  let worst = 0;
-  for (let j = 0; j < ny; j++) {
-    for (let i = 0; i < nx; i++) {
-      if (is.includes(i) && js.includes(j)) continue;
-      const a = is.findLastIndex((x) => x <= i && x < nx - 1);
-      const b = js.findLastIndex((y) => y <= j && y < ny - 1);
-      const [i0, i1, j0, j1] = [is[a], is[a + 1], js[b], js[b + 1]];
-      const u = (i - i0) / (i1 - i0);
-      const v = (j - j0) / (j1 - j0);
-      const p00 = at(i0, j0), p10 = at(i1, j0), p01 = at(i0, j1), p11 = at(i1, j1);
-      // The split along p00-p11: (p00, p01, p11) where v >= u, else (p00, p11, p10).
-      const q = [0, 1, 2].map((d) =>
-        v >= u ? p00[d] * (1 - v) + p01[d] * (v - u) + p11[d] * u : p00[d] * (1 - u) + p10[d] * (u - v) + p11[d] * v,
-      );
-      const x = at(i, j);
-      const w = vp[3] * x[0] + vp[7] * x[1] + vp[11] * x[2] + vp[15];
-      const e = (Math.hypot(x[0] - q[0], x[1] - q[1], x[2] - q[2]) * pixels) / w;
-      worst = Math.max(worst, e);
+  let geo = 0;
+  let col = 0;
+  const one = (u, v) => {
+    const a = fullAt(u, v);
+    const b = at(tri, nx, p, c, u, v);
+    const w = vp[3] * a.pos[0] + vp[7] * a.pos[1] + vp[11] * a.pos[2] + vp[15];
+    geo = Math.max(geo, (Math.hypot(a.pos[0] - b.pos[0], a.pos[1] - b.pos[1], a.pos[2] - b.pos[2]) * pixels) / w);
+    for (let d = 0; d < 3; d++) col = Math.max(col, Math.abs(a.col[d] - b.col[d]));
+  };
+  for (let j = 0; j < ny; j++) for (let i = 0; i < nx; i++) one(i, j);
+  for (let j = 0; j + 1 < ny; j++) {
+    for (let i = 0; i + 1 < nx; i++) {
+      one(i + 0.5, j + 0.5);
+      for (let r = 0; r < samples; r++) one(i + rand(), j + rand());
     }
   }
-  return worst;
+  return { geo, col };
 }
 
-test("coarseError is the largest distance to the coarse surface, in pixels at the particle's depth", () => {
+const TOL = 0.5;
+const CTOL = 2;
+
+test("a flat, evenly lit grid is drawn from its largest blocks, with no cracks", () => {
   for (const [nx, ny] of SIZES) {
-    const bump = (i, j) => 0.01 * Math.sin(1.3 * i) * Math.cos(0.7 * j) + 0.002 * ((i * 7 + j * 13) % 5);
-    const p = grid(nx, ny, 0.05, bump);
-    const vp = camera((nx - 1) * 0.025, (ny - 1) * 0.025, 2.5, 2.4);
-    const got = coarseError(p, leftOut(nx, ny), vp, 384);
-    const want = reference(p, nx, ny, vp, 384);
-    assert.ok(want > 0.1, `${nx} x ${ny}: the bumps should show (${want})`);
-    assert.ok(Math.abs(got - want) < 1e-9 * want, `${nx} x ${ny}: ${got} against ${want}`);
+    const { p, c } = grid(nx, ny, 0.05);
+    const mesh = new AdaptiveMesh(nx, ny);
+    const tri = mesh.build(p, c, camera(nx * 0.025, ny * 0.025, 3, 2.4), 400, TOL, CTOL);
+    checkTiles(tri, nx, ny, `${nx} x ${ny}`);
+    assert.ok(tri.length <= 6 * (nx - 1) * (ny - 1), `${nx} x ${ny}: more triangles than the full mesh`);
+  }
+  // 65 x 65: 64 cells a side, 8 x 8 blocks of 8 x 8 cells, two triangles each.
+  const { p, c } = grid(65, 65, 0.05);
+  const tri = new AdaptiveMesh(65, 65).build(p, c, camera(1.6, 1.6, 3, 2.4), 400, TOL, CTOL);
+  assert.equal(tri.length / 3, 128);
+  // 64 x 64: 63 cells a side; the odd remainder needs smaller blocks along
+  // two sides, but far fewer triangles than the full mesh's 7938.
+  const g = grid(64, 64, 0.05);
+  const t64 = new AdaptiveMesh(64, 64).build(g.p, g.c, camera(1.6, 1.6, 3, 2.4), 400, TOL, CTOL);
+  assert.ok(t64.length / 3 < 1000, `${t64.length / 3} triangles`);
+});
+
+// Bumps and a colour ramp that leave parts of the grid simple and others not.
+const bumpy = (nx, ny) => ({
+  bump: (i, j) => 0.04 * Math.exp(-((i - 0.3 * nx) ** 2 + (j - 0.6 * ny) ** 2) / 6) + 0.0004 * Math.sin(0.7 * i),
+  // Warmer towards j = 0, like the strain near a pinned edge.
+  paint: (i, j) => {
+    const t = Math.exp(-j / 8);
+    return [Math.round(60 + 180 * t), 120, Math.round(200 - 150 * t)];
+  },
+});
+
+test("the simplified surface and colours are within the tolerances everywhere, with no cracks", () => {
+  for (const [nx, ny] of SIZES) {
+    const { bump, paint } = bumpy(nx, ny);
+    const { p, c } = grid(nx, ny, 0.05, bump, paint);
+    const vp = camera(nx * 0.025, ny * 0.025, 2.5, 2.4);
+    const mesh = new AdaptiveMesh(nx, ny);
+    const tri = mesh.build(p, c, vp, 384, TOL, CTOL);
+    const label = `${nx} x ${ny}`;
+    checkTiles(tri, nx, ny, label);
+    const g = gaps(tri, nx, ny, p, c, vp, 384, 3);
+    assert.ok(g.geo <= TOL * (1 + 1e-6), `${label}: ${g.geo} px from the full mesh`);
+    assert.ok(g.col <= CTOL + 1e-6, `${label}: ${g.col} colour levels from the full mesh`);
+    if (nx >= 33) {
+      // Both simplified and not: fewer triangles than the full mesh, but
+      // the bump and the ramp kept some at full resolution, and blocks
+      // of different sizes meet (fans).
+      console.log(`${label}: ${tri.length / 3} of ${2 * (nx - 1) * (ny - 1)} triangles; ${g.geo.toFixed(3)} px, ${g.col.toFixed(2)} levels`);
+      assert.ok(tri.length < 6 * (nx - 1) * (ny - 1) * 0.75, `${label}: ${tri.length / 3} triangles`);
+      const loose = mesh.build(p, c, vp, 384, 1e9, 1e9);
+      assert.ok(tri.length > 1.2 * loose.length, `${label}: the tolerances made no difference`);
+    }
   }
 });
 
-test("coarseError stops once a particle is past the limit, and refuses a particle behind the eye", () => {
-  const [nx, ny] = [20, 20];
-  const p = grid(nx, ny, 0.05, (i, j) => 0.02 * ((i + j) % 2));
-  const vp = camera(0.5, 0.5, 2, 2.4);
-  const full = coarseError(p, leftOut(nx, ny), vp, 400);
-  assert.ok(full > 1);
-  const early = coarseError(p, leftOut(nx, ny), vp, 400, 0.5);
-  assert.ok(early > 0.5 && early <= full);
-  const behind = camera(0.5, 0.5, -1, 2.4);
-  assert.equal(coarseError(p, leftOut(nx, ny), behind, 400), Infinity);
+test("checked against the reference, a wrong tolerance test would be caught", () => {
+  // The same grid simplified with a looser tolerance is farther than TOL
+  // from the full mesh somewhere: the reference sees it.
+  const [nx, ny] = [33, 20];
+  const { bump, paint } = bumpy(nx, ny);
+  const { p, c } = grid(nx, ny, 0.05, bump, paint);
+  const vp = camera(nx * 0.025, ny * 0.025, 2.5, 2.4);
+  const tri = new AdaptiveMesh(nx, ny).build(p, c, vp, 384, 4 * TOL, 4 * CTOL);
+  const g = gaps(tri, nx, ny, p, c, vp, 384, 3);
+  assert.ok(g.geo > TOL || g.col > CTOL, `${g.geo} px, ${g.col} levels`);
+});
+
+test("with no tolerance a bumpy grid keeps every triangle of the full mesh", () => {
+  for (const [nx, ny] of SIZES) {
+    const { p, c } = grid(nx, ny, 0.05, (i, j) => 0.01 * ((i * 7 + j * 13) % 5), (i) => [i % 3 ? 40 : 200, 90, 90]);
+    const tri = new AdaptiveMesh(nx, ny).build(p, c, camera(1, 1, 2.5, 2.4), 384, 0, 0);
+    const key = (t, o) => [t[o], t[o + 1], t[o + 2]].sort((a, b) => a - b).join(",");
+    const got = new Set();
+    for (let t = 0; t < tri.length; t += 3) got.add(key(tri, t));
+    const want = fullMesh(nx, ny);
+    const full = new Set();
+    for (let t = 0; t < want.length; t += 3) full.add(key(want, t));
+    assert.deepEqual([...got].sort(), [...full].sort(), `${nx} x ${ny}`);
+  }
+});
+
+test("one particle's colour, or one particle behind the eye, keeps the mesh fine around it", () => {
+  const [nx, ny] = [33, 33];
+  const k = 17 * nx + 11;
+  const { p, c } = grid(nx, ny, 0.05);
+  c[4 * k] += 5;
+  const vp = camera(0.8, 0.8, 3, 2.4);
+  const vertices = (tri) => new Set(tri);
+  const tri = new AdaptiveMesh(nx, ny).build(p, c, vp, 400, TOL, CTOL);
+  checkTiles(tri, nx, ny, "colour");
+  assert.ok(vertices(tri).has(k), "the odd particle is a vertex");
+  assert.ok(tri.length < 600, `and the rest is simplified (${tri.length / 3} triangles)`);
+  const q = grid(nx, ny, 0.05);
+  q.p[3 * k + 2] = 5; // past the eye at z = 3
+  const behind = new AdaptiveMesh(nx, ny).build(q.p, q.c, vp, 400, TOL, CTOL);
+  checkTiles(behind, nx, ny, "behind");
+  assert.ok(vertices(behind).has(k));
+});
+
+test("a block that passes as two triangles but not as a fan is split", () => {
+  // Flat, with a tolerance of 1 px, but for particle (1, 1), 5 px out, which
+  // keeps the cells around it fine and so makes the block of 8 x 8 cells at
+  // (8, 0) a fan; and a spike in that block, 0.9 px up at its centre
+  // (12, 4) and 0.9 px down beside it. As two triangles the block is within
+  // the tolerance; as a fan through its centre the particle beside it is
+  // 0.9 + 0.675 px off.
+  const [nx, ny] = [33, 33];
+  const d = 3;
+  const pixels = 400;
+  const tol = 1;
+  const px = (x) => (x * tol * d) / pixels;
+  const bump = (i, j) => (i === 1 && j === 1 ? px(5) : i === 12 && j === 4 ? px(0.9) : i === 13 && j === 4 ? -px(0.9) : 0);
+  const { p, c } = grid(nx, ny, 0.05, bump);
+  const vp = camera(0.8, 0.8, d, 2.4);
+  const tri = new AdaptiveMesh(nx, ny).build(p, c, vp, pixels, tol, CTOL);
+  checkTiles(tri, nx, ny, "spike");
+  const g = gaps(tri, nx, ny, p, c, vp, pixels, 2);
+  assert.ok(g.geo <= tol * (1 + 1e-6), `${g.geo} px from the full mesh`);
+  // Without the fans' own check the fan stays, and the reference sees it.
+  const unchecked = new AdaptiveMesh(nx, ny);
+  unchecked.fanFits = () => true;
+  const bad = unchecked.build(p, c, vp, pixels, tol, CTOL);
+  checkTiles(bad, nx, ny, "unchecked");
+  const gb = gaps(bad, nx, ny, p, c, vp, pixels, 2).geo;
+  assert.ok(gb > 1.5 * tol, `the fan needed its check (${gb} px)`);
 });

@@ -314,7 +314,7 @@ test("viewer: the spec's obstacles are drawn", async () => {
   assert.deepEqual(problems, []);
 });
 
-test("viewer: the half-resolution mesh draws the full mesh's picture but for its outline", async () => {
+test("viewer: the simplified mesh draws the full mesh's picture but for its outline", async () => {
   const problems = [];
   const page = await newPage(problems);
   await page.setViewportSize({ width: 1400, height: 1000 });
@@ -334,20 +334,23 @@ test("viewer: the half-resolution mesh draws the full mesh's picture but for its
     await page.waitForFunction((n) => window.telar.framesDrawn > n, n);
     // Drawn just after a display frame, shown at the next one.
     await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
-    const coarse = await page.evaluate(() => window.telar.view.drawing.drewCoarse);
-    return { coarse, png: await page.locator("#gl").screenshot({ path: join(shots, file) }) };
+    const simplified = await page.evaluate(() => window.telar.view.drawing.simplified);
+    const triangles = await page.evaluate(() => window.telar.view.drawing.trianglesDrawn);
+    return { simplified, triangles, png: await page.locator("#gl").screenshot({ path: join(shots, file) }) };
   };
-  const half = await picture(false, "lod-half.png");
+  const simple = await picture(false, "lod-simplified.png");
   const full = await picture(true, "lod-full.png");
-  assert.equal(half.coarse, true, "the hanging sheet, far off, is within half a pixel of its coarse mesh");
-  assert.equal(full.coarse, false, "full mesh always draws every triangle");
-  const d = await pixelDiff(page, full.png, half.png);
+  assert.equal(simple.simplified, true, "the hanging sheet, far off, is drawn simplified");
+  assert.equal(full.simplified, false, "full mesh always draws every triangle");
+  assert.equal(full.triangles, 7938);
+  const d = await pixelDiff(page, full.png, simple.png);
   console.log(
-    `half resolution against full: ${d.differ} of ${d.total} pixels differ ` +
+    `simplified (${simple.triangles} triangles) against full (${full.triangles}): ${d.differ} of ${d.total} pixels differ ` +
       `(the cloth covers ${d.lit}, ${d.outline} of them on its outline)`,
   );
-  // No particle moves by half a pixel and the colours are the same texture,
-  // so only pixels on the outline may change.
+  // No particle moves by half a pixel and no colour by more than 2 levels
+  // (the comparison's threshold is 24), so only pixels on the outline may
+  // change.
   assert.ok(d.lit > 0.1 * d.total, `the cloth is drawn (${d.lit} pixels)`);
   assert.ok(d.differ <= d.outline, `${d.differ} pixels differ, more than the outline's ${d.outline}`);
   assert.deepEqual(problems, []);
