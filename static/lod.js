@@ -18,10 +18,16 @@
 // cells, which are the full mesh's own triangles.
 //
 // Why that bounds the whole picture: the full mesh's triangles each lie
-// inside one of a block's two triangles (the block's diagonal runs along
-// its cells' diagonals), and both surfaces are flat on each of them, so
+// inside one of a square block's two triangles (the block's diagonal runs
+// along its cells' diagonals), and both surfaces are flat on each of them, so
 // their distance is largest at a particle. The same holds for colour, which
 // both interpolate linearly.
+//
+// Where the grid's cells do not divide into whole blocks, the last block of
+// a row or column is cut to the grid: a rectangle of W x H cells. Its
+// diagonal does not run along its cells' diagonals, so it is checked also
+// where that diagonal crosses the full mesh's lines (columns, rows and the
+// cells' diagonals): both surfaces are flat between those points.
 //
 // Neighbouring blocks may differ in size. Where a block meets smaller ones,
 // their corners lie on its edge; drawn as two triangles it would leave
@@ -32,7 +38,8 @@
 // edges run along grid lines and diagonals, and cross the full mesh's
 // triangles only at particles and at the centres of the cells on its
 // anti-diagonal, so a fan is checked at both (a cell centre is on the full
-// mesh's diagonal, at the mean of its ends); a fan that fails is split too.
+// mesh's diagonal, at the mean of its ends); a fan that fails is split too,
+// and so is a cut block with smaller neighbours.
 
 export const MAX_LEVEL = 3;
 
@@ -45,7 +52,8 @@ export class AdaptiveMesh {
     this.cy = Math.max(0, ny - 1);
     this.maxLevel = maxLevel;
     const cells = this.cx * this.cy;
-    // Each cell's leaf's level.
+    // Each cell's leaf, and that leaf's level.
+    this.cellLeaf = new Int32Array(cells);
     this.cellLevel = new Int8Array(cells);
     // The leaves: corner cell, level, and whether still a leaf (a split
     // one is not). Each split adds at most four to at most 4/3 of the cells.
@@ -54,6 +62,8 @@ export class AdaptiveMesh {
     this.leafJ = new Int32Array(most);
     this.leafL = new Int8Array(most);
     this.leafLive = new Uint8Array(most);
+    // The split edges a leaf's fan was last found good with (-1: none).
+    this.leafFan = new Int8Array(most);
     this.leaves = 0;
     const Index = nx * ny <= 65536 ? Uint16Array : Uint32Array;
     // Never more than the full mesh: a fan has at most 8 triangles and
@@ -61,6 +71,8 @@ export class AdaptiveMesh {
     this.indices = new Index(6 * cells);
     this.count = 0;
     this.ring = new Int32Array(9);
+    // Leaves to (re)consider: new ones, and the neighbours of split ones.
+    this.work = [];
   }
 
   // The triangles for this picture (a view into this.indices, three
@@ -81,23 +93,20 @@ export class AdaptiveMesh {
     for (let j0 = 0; j0 < this.cy; j0 += S) {
       for (let i0 = 0; i0 < this.cx; i0 += S) this.visit(i0, j0, this.maxLevel);
     }
-    // Balance, then check the fans; a failed fan is split, which may
-    // unbalance its neighbours: repeat until nothing changes.
-    for (;;) {
-      while (this.balance());
-      if (!this.checkFans()) break;
-    }
+    // Balance and check the fans, until nothing is split: a split may
+    // unbalance its neighbours or change their fans.
+    while (this.work.length) this.settle(this.work.pop());
     this.emit();
     return this.indices.subarray(0, this.count);
   }
 
   // Leaves for the block of 2^L cells a side at cell (i0, j0), as large as
-  // pass the test (a block reaching past the grid is split).
+  // pass the test. A block reaching past the grid is cut to the grid: a
+  // rectangle of W x H cells.
   visit(i0, j0, L) {
     if (i0 >= this.cx || j0 >= this.cy) return;
     const S = 1 << L;
-    const inside = i0 + S <= this.cx && j0 + S <= this.cy;
-    if (L === 0 || (inside && this.fits(i0, j0, S))) {
+    if (L === 0 || this.fits(i0, j0, Math.min(S, this.cx - i0), Math.min(S, this.cy - j0))) {
       this.addLeaf(i0, j0, L);
       return;
     }
@@ -114,71 +123,99 @@ export class AdaptiveMesh {
     this.leafJ[id] = j0;
     this.leafL[id] = L;
     this.leafLive[id] = 1;
+    this.leafFan[id] = -1;
     const S = 1 << L;
     const cx = this.cx;
     const i1 = Math.min(i0 + S, cx);
     const j1 = Math.min(j0 + S, this.cy);
-    for (let j = j0; j < j1; j++) this.cellLevel.fill(L, j * cx + i0, j * cx + i1);
+    for (let j = j0; j < j1; j++) {
+      this.cellLevel.fill(L, j * cx + i0, j * cx + i1);
+      this.cellLeaf.fill(id, j * cx + i0, j * cx + i1);
+    }
+    this.work.push(id);
   }
 
-  // Replace a leaf by its four quarters, each tested again.
+  // Replace a leaf by its four quarters, each tested again, and have its
+  // neighbours looked at again.
   split(id) {
     this.leafLive[id] = 0;
     const i0 = this.leafI[id];
     const j0 = this.leafJ[id];
     const L = this.leafL[id];
     const h = 1 << (L - 1);
+    const { cx, cy, cellLeaf, work } = this;
+    const i1 = Math.min(i0 + (1 << L), cx);
+    const j1 = Math.min(j0 + (1 << L), cy);
+    const near = (at) => {
+      const n = cellLeaf[at];
+      if (work[work.length - 1] !== n) work.push(n);
+    };
+    for (let i = i0; i < i1; i++) {
+      if (j0 > 0) near((j0 - 1) * cx + i);
+      if (j1 < cy) near(j1 * cx + i);
+    }
+    for (let j = j0; j < j1; j++) {
+      if (i0 > 0) near(j * cx + i0 - 1);
+      if (i1 < cx) near(j * cx + i1);
+    }
     this.visit(i0, j0, L - 1);
     this.visit(i0 + h, j0, L - 1);
     this.visit(i0, j0 + h, L - 1);
     this.visit(i0 + h, j0 + h, L - 1);
   }
 
-  // The smallest level among the cells across one edge of a block (127 at
-  // the grid's border): side 0 below (j0 - 1), 1 right, 2 above, 3 left.
-  across(i0, j0, S, side) {
+  // The smallest level among the cells across one edge of a block of
+  // 2^L cells a side, cut to the grid (127 at the grid's border): side 0
+  // below (j0 - 1), 1 right, 2 above, 3 left.
+  across(i0, j0, L, side) {
     const { cx, cy, cellLevel } = this;
+    const i1 = Math.min(i0 + (1 << L), cx);
+    const j1 = Math.min(j0 + (1 << L), cy);
     let lo = 127;
     if (side === 0 || side === 2) {
-      const j = side === 0 ? j0 - 1 : j0 + S;
+      const j = side === 0 ? j0 - 1 : j1;
       if (j < 0 || j >= cy) return lo;
-      for (let i = i0, at = j * cx + i0; i < i0 + S; i++, at++) if (cellLevel[at] < lo) lo = cellLevel[at];
+      for (let i = i0, at = j * cx + i0; i < i1; i++, at++) if (cellLevel[at] < lo) lo = cellLevel[at];
     } else {
-      const i = side === 3 ? i0 - 1 : i0 + S;
+      const i = side === 3 ? i0 - 1 : i1;
       if (i < 0 || i >= cx) return lo;
-      for (let j = j0, at = j0 * cx + i; j < j0 + S; j++, at += cx) if (cellLevel[at] < lo) lo = cellLevel[at];
+      for (let j = j0, at = j0 * cx + i; j < j1; j++, at += cx) if (cellLevel[at] < lo) lo = cellLevel[at];
     }
     return lo;
   }
 
-  // One pass of splitting every leaf with a neighbour two or more levels
-  // smaller; true if any was split.
-  balance() {
-    let changed = false;
-    const n = this.leaves;
-    for (let id = 0; id < n; id++) {
-      const L = this.leafL[id];
-      if (!this.leafLive[id] || L < 2) continue;
-      const i0 = this.leafI[id];
-      const j0 = this.leafJ[id];
-      const S = 1 << L;
+  // Whether the block of 2^L cells a side at (i0, j0) is cut by the grid.
+  cut(i0, j0, L) {
+    return i0 + (1 << L) > this.cx || j0 + (1 << L) > this.cy;
+  }
+
+  // Split a leaf with a neighbour two or more levels smaller, or whose fan
+  // (if it has smaller neighbours) fails or cannot be drawn.
+  settle(id) {
+    const L = this.leafL[id];
+    if (!this.leafLive[id] || L < 1) return;
+    const i0 = this.leafI[id];
+    const j0 = this.leafJ[id];
+    if (L >= 2) {
       for (let side = 0; side < 4; side++) {
-        if (this.across(i0, j0, S, side) < L - 1) {
+        if (this.across(i0, j0, L, side) < L - 1) {
           this.split(id);
-          changed = true;
-          break;
+          return;
         }
       }
     }
-    return changed;
+    const m = this.splitEdges(i0, j0, L);
+    if (!m || m === this.leafFan[id]) return;
+    // A block cut by the grid has no centre for a fan of aligned edges.
+    if (this.cut(i0, j0, L) || !this.fanFits(i0, j0, 1 << L, m)) this.split(id);
+    else this.leafFan[id] = m;
   }
 
   // Which edges of a leaf meet smaller leaves (bit `side` set, sides as in
   // across()); after balancing, each such edge's midpoint is their corner.
   splitEdges(i0, j0, L) {
-    const S = 1 << L;
     let m = 0;
-    for (let side = 0; side < 4; side++) if (this.across(i0, j0, S, side) < L) m |= 1 << side;
+    for (let side = 0; side < 4; side++) if (this.across(i0, j0, L, side) < L) m |= 1 << side;
     return m;
   }
 
@@ -200,24 +237,6 @@ export class AdaptiveMesh {
     r[n++] = k + S * nx;
     if (m & 8) r[n++] = k + h * nx;
     return n;
-  }
-
-  // Check every fan; split those that fail. True if any was split.
-  checkFans() {
-    let changed = false;
-    const n = this.leaves;
-    for (let id = 0; id < n; id++) {
-      const L = this.leafL[id];
-      if (!this.leafLive[id] || L < 1) continue;
-      const i0 = this.leafI[id];
-      const j0 = this.leafJ[id];
-      const m = this.splitEdges(i0, j0, L);
-      if (m && !this.fanFits(i0, j0, 1 << L, m)) {
-        this.split(id);
-        changed = true;
-      }
-    }
-    return changed;
   }
 
   // Whether the full mesh's point with position q (3 values at qa in qs,
@@ -243,13 +262,19 @@ export class AdaptiveMesh {
     );
   }
 
-  // Whether a block drawn as two triangles, (p00, p01, p11) and
-  // (p00, p11, p10), is within the tolerances at every particle in it.
-  fits(i0, j0, S) {
+  // Whether a block of W x H cells drawn as two triangles, (p00, p01, p11)
+  // and (p00, p11, p10), is within the tolerances at every particle in it
+  // and, where W and H differ (a block cut by the grid), wherever its
+  // diagonal crosses the full mesh's lines (only a square's diagonal runs
+  // along its cells' diagonals).
+  fits(i0, j0, W, H) {
     const { nx, p, c, vp, limit, ctol } = this;
     const k00 = j0 * nx + i0;
-    const [A, B, C, D] = [3 * k00, 3 * (k00 + S), 3 * (k00 + S * nx), 3 * (k00 + S * nx + S)];
-    const [E, F, G, H] = [4 * k00, 4 * (k00 + S), 4 * (k00 + S * nx), 4 * (k00 + S * nx + S)];
+    const k10 = k00 + W;
+    const k01 = k00 + H * nx;
+    const k11 = k01 + W;
+    const A = 3 * k00, B = 3 * k10, C = 3 * k01, D = 3 * k11;
+    const E = 4 * k00, F = 4 * k10, G = 4 * k01, K = 4 * k11;
     // Corners p00, p10, p01, p11 and their colours.
     const x00 = p[A], y00 = p[A + 1], z00 = p[A + 2];
     const x10 = p[B], y10 = p[B + 1], z10 = p[B + 2];
@@ -258,19 +283,21 @@ export class AdaptiveMesh {
     const r00 = c[E], g00 = c[E + 1], b00 = c[E + 2];
     const r10 = c[F], g10 = c[F + 1], b10 = c[F + 2];
     const r01 = c[G], g01 = c[G + 1], b01 = c[G + 2];
-    const r11 = c[H], g11 = c[H + 1], b11 = c[H + 2];
+    const r11 = c[K], g11 = c[K + 1], b11 = c[K + 2];
     const v3 = vp[3], v7 = vp[7], v11 = vp[11], v15 = vp[15];
-    for (let v = 0; v <= S; v++) {
-      for (let u = 0; u <= S; u++) {
+    for (let v = 0; v <= H; v++) {
+      for (let u = 0; u <= W; u++) {
         const k = (j0 + v) * nx + i0 + u;
         const a = 3 * k;
         const q = 4 * k;
-        // Weights of p00, the off-diagonal corner (p01 where v >= u, else
-        // p10) and p11.
-        const lower = v >= u;
-        const w0 = 1 - (lower ? v : u) / S;
-        const w1 = (lower ? v - u : u - v) / S;
-        const w2 = (lower ? u : v) / S;
+        // Weights of p00, the off-diagonal corner (p01 on the side of the
+        // diagonal where v / H >= u / W, else p10) and p11.
+        const s = u / W;
+        const t = v / H;
+        const lower = t >= s;
+        const w0 = 1 - (lower ? t : s);
+        const w1 = lower ? t - s : s - t;
+        const w2 = lower ? s : t;
         const x = p[a], y = p[a + 1], z = p[a + 2];
         const w = v3 * x + v7 * y + v11 * z + v15;
         if (!(w > 0)) return false;
@@ -284,7 +311,42 @@ export class AdaptiveMesh {
         if (Math.abs(c[q + 2] - (w0 * b00 + w1 * (lower ? b01 : b10) + w2 * b11)) > ctol) return false;
       }
     }
+    if (W === H) return true;
+    // The diagonal, at fraction f from p00, meets the grid's columns at
+    // f = a / W, its rows at f = b / H, and the cells' diagonals
+    // (i - j = d) at f = d / (W - H).
+    const cross = (f) => this.fullNear(i0 + f * W, j0 + f * H, k00, k11, f);
+    for (let a = 1; a < W; a++) if (!cross(a / W)) return false;
+    for (let b = 1; b < H; b++) if (!cross(b / H)) return false;
+    const span = Math.abs(W - H);
+    for (let d = 1; d < span; d++) if (!cross(d / span)) return false;
     return true;
+  }
+
+  // Whether the full mesh at grid point (gx, gy) is within the tolerances of
+  // the point at fraction f along the segment from particle k0 to k1.
+  fullNear(gx, gy, k0, k1, f) {
+    const { nx, p, c } = this;
+    // The full mesh's cell and its triangle there, split along p00-p11.
+    const i = Math.min(Math.floor(gx), this.cx - 1);
+    const j = Math.min(Math.floor(gy), this.cy - 1);
+    const fx = gx - i;
+    const fy = gy - j;
+    const k00 = j * nx + i;
+    const lower = fy >= fx;
+    const kb = lower ? k00 + nx : k00 + 1;
+    const w0 = 1 - (lower ? fy : fx);
+    const w1 = lower ? fy - fx : fx - fy;
+    const w2 = lower ? fx : fy;
+    const A = 3 * k00, B = 3 * kb, C = 3 * (k00 + nx + 1);
+    const E = 4 * k00, F = 4 * kb, G = 4 * (k00 + nx + 1);
+    const x = w0 * p[A] + w1 * p[B] + w2 * p[C];
+    const y = w0 * p[A + 1] + w1 * p[B + 1] + w2 * p[C + 1];
+    const z = w0 * p[A + 2] + w1 * p[B + 2] + w2 * p[C + 2];
+    const r = w0 * c[E] + w1 * c[F] + w2 * c[G];
+    const g = w0 * c[E + 1] + w1 * c[F + 1] + w2 * c[G + 1];
+    const b = w0 * c[E + 2] + w1 * c[F + 2] + w2 * c[G + 2];
+    return this.near(x, y, z, r, g, b, k0, k1, k1, 1 - f, f, 0);
   }
 
   // The simplified surface of a fan at block point (u, v) (a particle or a
@@ -379,10 +441,12 @@ export class AdaptiveMesh {
         }
         continue;
       }
+      const W = Math.min(S, this.cx - i0);
+      const H = Math.min(S, this.cy - j0);
       const k00 = j0 * nx + i0;
-      const k10 = k00 + S;
-      const k01 = k00 + S * nx;
-      const k11 = k01 + S;
+      const k10 = k00 + W;
+      const k01 = k00 + H * nx;
+      const k11 = k01 + W;
       out[n++] = k00;
       out[n++] = k01;
       out[n++] = k11;

@@ -6,7 +6,6 @@
 // positions (for picking) and the colour scale's range, and decides when a
 // picture is due.
 
-import { canvasSize } from "./canvas.js";
 import { ClothGL, COOL_WARM } from "./gl.js";
 import { FrameQueue } from "./frames.js";
 import { obstacleMeshes } from "./obstacles.js";
@@ -79,6 +78,24 @@ export class ClothView {
     this.onDrawn = () => {};
     this.drawing = new ClothGL(canvas);
     this.queue = new FrameQueue();
+    // The canvas's size on screen, in CSS pixels, as the browser last laid
+    // it out: reading clientWidth in every frame would make the page lay
+    // itself out then, whenever anything had changed.
+    this.css = [canvas.clientWidth, canvas.clientHeight];
+    if (typeof ResizeObserver === "function") {
+      new ResizeObserver((entries) => {
+        const r = entries[entries.length - 1].contentRect;
+        this.css = [r.width, r.height];
+        this.dirty = true;
+      }).observe(canvas);
+    }
+  }
+
+  // The drawing buffer's size, in device pixels, that matches the canvas on
+  // screen.
+  bufferSize() {
+    const dpr = window.devicePixelRatio || 1;
+    return [Math.max(1, Math.round(this.css[0] * dpr)), Math.max(1, Math.round(this.css[1] * dpr))];
   }
 
   // A new cloth (from `hello`), with the spec's obstacles (may be absent).
@@ -183,7 +200,7 @@ export class ClothView {
 
   pan(dx, dy) {
     const { r, u } = this.basis();
-    const s = (this.cam.dist * 2 * Math.tan(FOVY / 2)) / this.canvas.clientHeight;
+    const s = (this.cam.dist * 2 * Math.tan(FOVY / 2)) / Math.max(1, this.css[1]);
     this.cam.target = add(this.cam.target, add(scale(r, -dx * s), scale(u, dy * s)));
     this.dirty = true;
   }
@@ -195,7 +212,7 @@ export class ClothView {
 
   matrices() {
     const { eye } = this.basis();
-    const aspect = this.canvas.clientWidth / Math.max(1, this.canvas.clientHeight);
+    const aspect = this.css[0] / Math.max(1, this.css[1]);
     const near = Math.max(this.cam.dist * 0.01, 1e-4);
     const proj = perspective(FOVY, aspect, near, this.cam.dist * 100);
     const view = lookAt(eye, this.cam.target, [0, 1, 0]);
@@ -217,7 +234,7 @@ export class ClothView {
   // picture is one display frame later; each one drawn is still shown once.
   tick() {
     if (this.pending) return;
-    const [width, height] = canvasSize(this.canvas);
+    const [width, height] = this.bufferSize();
     if (!this.drawnSize || this.drawnSize[0] !== width || this.drawnSize[1] !== height) this.dirty = true;
     if (!this.dirty && !this.queue.size) return;
     this.pending = true;
@@ -232,7 +249,7 @@ export class ClothView {
       this.drawing.update(frame[0], frame[1]);
       if (Number.isFinite(frame[2])) this.time = frame[2];
     }
-    const [width, height] = canvasSize(this.canvas);
+    const [width, height] = this.bufferSize();
     this.dirty = false;
     this.drawnSize = [width, height];
     const state = {
@@ -262,7 +279,7 @@ export class ClothView {
     const cy = vp[1] * x + vp[5] * y + vp[9] * z + vp[13];
     const cw = vp[3] * x + vp[7] * y + vp[11] * z + vp[15];
     if (cw <= 0) return null;
-    return [((cx / cw + 1) / 2) * this.canvas.clientWidth, ((1 - cy / cw) / 2) * this.canvas.clientHeight];
+    return [((cx / cw + 1) / 2) * this.css[0], ((1 - cy / cw) / 2) * this.css[1]];
   }
 
   // The particle nearest (px, py) on screen, within `radius` CSS pixels.
@@ -284,7 +301,7 @@ export class ClothView {
   // The point under (px, py) on the plane through `p` facing the camera.
   unproject(px, py, p) {
     const { eye, f, r, u } = this.basis();
-    const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
+    const [w, h] = this.css;
     const t = Math.tan(FOVY / 2);
     const nx = (px / w) * 2 - 1, ny = 1 - (py / h) * 2;
     const dir = norm(add(f, add(scale(r, nx * t * (w / h)), scale(u, ny * t))));

@@ -170,11 +170,11 @@ test("a flat, evenly lit grid is drawn from its largest blocks, with no cracks",
   const { p, c } = grid(65, 65, 0.05);
   const tri = new AdaptiveMesh(65, 65).build(p, c, camera(1.6, 1.6, 3, 2.4), 400, TOL, CTOL);
   assert.equal(tri.length / 3, 128);
-  // 64 x 64: 63 cells a side; the odd remainder needs smaller blocks along
-  // two sides, but far fewer triangles than the full mesh's 7938.
+  // 64 x 64: 63 cells a side, the last block of each row and column cut to
+  // 7 cells: still 8 x 8 blocks, against the full mesh's 7938 triangles.
   const g = grid(64, 64, 0.05);
   const t64 = new AdaptiveMesh(64, 64).build(g.p, g.c, camera(1.6, 1.6, 3, 2.4), 400, TOL, CTOL);
-  assert.ok(t64.length / 3 < 1000, `${t64.length / 3} triangles`);
+  assert.equal(t64.length / 3, 128);
 });
 
 // Bumps and a colour ramp that leave parts of the grid simple and others not.
@@ -281,4 +281,31 @@ test("a block that passes as two triangles but not as a fan is split", () => {
   checkTiles(bad, nx, ny, "unchecked");
   const gb = gaps(bad, nx, ny, p, c, vp, pixels, 2).geo;
   assert.ok(gb > 1.5 * tol, `the fan needed its check (${gb} px)`);
+});
+
+test("a block cut by the grid is checked where its diagonal crosses the full mesh", () => {
+  // 20 x 20: 19 cells a side, so the blocks at i = 16 are cut to 3 x 8.
+  // In the one at (16, 0) the particles lie exactly on its two triangles,
+  // flat on one side of its diagonal and rising on the other
+  // (z = Z (u / 3 - v / 8) where that is positive), but the full mesh joins
+  // particles across the fold: where the diagonal crosses row 4 it is
+  // Z / 12 above it, 3 px here.
+  const [nx, ny] = [20, 20];
+  const d = 3;
+  const pixels = 400;
+  const Z = (36 * d) / pixels;
+  const bump = (i, j) => (i >= 16 && j <= 8 ? Z * Math.max(0, (i - 16) / 3 - j / 8) : 0);
+  const { p, c } = grid(nx, ny, 0.05, bump);
+  const vp = camera(0.5, 0.5, d, 2.4);
+  const tri = new AdaptiveMesh(nx, ny).build(p, c, vp, pixels, TOL, CTOL);
+  checkTiles(tri, nx, ny, "fold");
+  const g = gaps(tri, nx, ny, p, c, vp, pixels, 4);
+  assert.ok(g.geo <= TOL * (1 + 1e-6), `${g.geo} px from the full mesh`);
+  // Checked at its particles alone, the cut block would pass.
+  const unchecked = new AdaptiveMesh(nx, ny);
+  unchecked.fullNear = () => true;
+  const bad = unchecked.build(p, c, vp, pixels, TOL, CTOL);
+  checkTiles(bad, nx, ny, "unchecked");
+  const gb = gaps(bad, nx, ny, p, c, vp, pixels, 4).geo;
+  assert.ok(gb > 3 * TOL, `the crossings needed their check (${gb} px)`);
 });
