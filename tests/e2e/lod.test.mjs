@@ -255,6 +255,23 @@ test("one particle's colour, or one particle behind the eye, keeps the mesh fine
   assert.ok(vertices(behind).has(k));
 });
 
+// A grid the mesh must refine for a check named `check` (a method of
+// AdaptiveMesh): with it, within `tol` of the full mesh everywhere; with it
+// always passing, more than `over` pixels off somewhere.
+function needsCheck(nx, ny, bump, vp, pixels, tol, check, over, samples) {
+  const { p, c } = grid(nx, ny, 0.05, bump);
+  const tri = new AdaptiveMesh(nx, ny).build(p, c, vp, pixels, tol, CTOL);
+  checkTiles(tri, nx, ny, "checked");
+  const g = gaps(tri, nx, ny, p, c, vp, pixels, samples).geo;
+  assert.ok(g <= tol * (1 + 1e-6), `${g} px from the full mesh`);
+  const unchecked = new AdaptiveMesh(nx, ny);
+  unchecked[check] = () => true;
+  const bad = unchecked.build(p, c, vp, pixels, tol, CTOL);
+  checkTiles(bad, nx, ny, "unchecked");
+  const gb = gaps(bad, nx, ny, p, c, vp, pixels, samples).geo;
+  assert.ok(gb > over, `${check} was needed (${gb} px without it)`);
+}
+
 test("a block that passes as two triangles but not as a fan is split", () => {
   // Flat, with a tolerance of 1 px, but for particle (1, 1), 5 px out, which
   // keeps the cells around it fine and so makes the block of 8 x 8 cells at
@@ -268,19 +285,8 @@ test("a block that passes as two triangles but not as a fan is split", () => {
   const tol = 1;
   const px = (x) => (x * tol * d) / pixels;
   const bump = (i, j) => (i === 1 && j === 1 ? px(5) : i === 12 && j === 4 ? px(0.9) : i === 13 && j === 4 ? -px(0.9) : 0);
-  const { p, c } = grid(nx, ny, 0.05, bump);
-  const vp = camera(0.8, 0.8, d, 2.4);
-  const tri = new AdaptiveMesh(nx, ny).build(p, c, vp, pixels, tol, CTOL);
-  checkTiles(tri, nx, ny, "spike");
-  const g = gaps(tri, nx, ny, p, c, vp, pixels, 2);
-  assert.ok(g.geo <= tol * (1 + 1e-6), `${g.geo} px from the full mesh`);
   // Without the fans' own check the fan stays, and the reference sees it.
-  const unchecked = new AdaptiveMesh(nx, ny);
-  unchecked.fanFits = () => true;
-  const bad = unchecked.build(p, c, vp, pixels, tol, CTOL);
-  checkTiles(bad, nx, ny, "unchecked");
-  const gb = gaps(bad, nx, ny, p, c, vp, pixels, 2).geo;
-  assert.ok(gb > 1.5 * tol, `the fan needed its check (${gb} px)`);
+  needsCheck(nx, ny, bump, camera(0.8, 0.8, d, 2.4), pixels, tol, "fanFits", 1.5 * tol, 2);
 });
 
 test("a block cut by the grid is checked where its diagonal crosses the full mesh", () => {
@@ -295,17 +301,6 @@ test("a block cut by the grid is checked where its diagonal crosses the full mes
   const pixels = 400;
   const Z = (36 * d) / pixels;
   const bump = (i, j) => (i >= 16 && j <= 8 ? Z * Math.max(0, (i - 16) / 3 - j / 8) : 0);
-  const { p, c } = grid(nx, ny, 0.05, bump);
-  const vp = camera(0.5, 0.5, d, 2.4);
-  const tri = new AdaptiveMesh(nx, ny).build(p, c, vp, pixels, TOL, CTOL);
-  checkTiles(tri, nx, ny, "fold");
-  const g = gaps(tri, nx, ny, p, c, vp, pixels, 4);
-  assert.ok(g.geo <= TOL * (1 + 1e-6), `${g.geo} px from the full mesh`);
   // Checked at its particles alone, the cut block would pass.
-  const unchecked = new AdaptiveMesh(nx, ny);
-  unchecked.fullNear = () => true;
-  const bad = unchecked.build(p, c, vp, pixels, TOL, CTOL);
-  checkTiles(bad, nx, ny, "unchecked");
-  const gb = gaps(bad, nx, ny, p, c, vp, pixels, 4).geo;
-  assert.ok(gb > 3 * TOL, `the crossings needed their check (${gb} px)`);
+  needsCheck(nx, ny, bump, camera(0.5, 0.5, d, 2.4), pixels, TOL, "fullNear", 3 * TOL, 4);
 });
