@@ -3,12 +3,16 @@
 // 1024 x 768 canvas in headless Debian chromium with software WebGL.
 //
 //   cargo build --release
-//   TELAR_BIN=target/release/telar node tests/e2e/bench-viewer.mjs [WINDOWS] [SECONDS]
+//   TELAR_BIN=target/release/telar node tests/e2e/bench-viewer.mjs [WINDOWS] [SECONDS] [BUSY]
+//
+// BUSY (default 0) threads spin for the whole run, each taking a core from
+// the page and the server: a steady stand-in for a busier machine, so that
+// two builds can be compared with less headroom than the machine has.
 //
 // It prints each window's figure (frames drawn and received per second, the
 // share of pictures drawn with the simplified mesh and the triangles drawn
-// a picture, and the CPU time
-// all chromium processes spent per frame drawn), then the median; first as
+// a picture, and the CPU time all chromium processes spent per frame
+// drawn), then the median; first as
 // the viewer draws by default, then with "full mesh always" ticked (every
 // triangle in every picture). On a small shared machine the windows differ
 // a lot: the CPU per frame says more about the page's own cost than any
@@ -16,6 +20,7 @@
 // only when the page does (a console error, no frames).
 
 import { readdirSync, readFileSync } from "node:fs";
+import { Worker } from "node:worker_threads";
 import { resolve, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
 import { startServer, launchChromium, pixelStats } from "./harness.mjs";
@@ -25,6 +30,7 @@ const root = resolve(here, "../..");
 const bin = resolve(root, process.env.TELAR_BIN || "target/release/telar");
 const windows = Number(process.argv[2] || 5);
 const seconds = Number(process.argv[3] || 5);
+const busy = Number(process.argv[4] || 0);
 
 // CPU time (ms) used so far by every chromium process (Linux /proc).
 function chromiumCpuMs() {
@@ -45,7 +51,9 @@ function chromiumCpuMs() {
 
 const server = await startServer(bin);
 let chromium;
+const spinners = [];
 try {
+  for (let k = 0; k < busy; k++) spinners.push(new Worker("for (;;);", { eval: true }));
   chromium = await launchChromium();
   const browser = chromium.browser;
   const page = await browser.newPage();
@@ -61,7 +69,10 @@ try {
   await page.waitForTimeout(3000);
   const size = await page.evaluate(() => [document.getElementById("gl").width, document.getElementById("gl").height]);
   const version = browser.browser()?.version() ?? "?";
-  console.log(`viewer benchmark: preset large (64 x 64), canvas ${size[0]} x ${size[1]}, chromium ${version}, ${windows} windows of ${seconds} s`);
+  console.log(
+    `viewer benchmark: preset large (64 x 64), canvas ${size[0]} x ${size[1]}, chromium ${version}, ${windows} windows of ${seconds} s` +
+      (busy ? `, ${busy} other thread${busy > 1 ? "s" : ""} spinning` : ""),
+  );
   const median = (xs) => xs.slice().sort((p, q) => p - q)[Math.floor(xs.length / 2)];
   const measure = async (label) => {
     const rates = [];
@@ -105,6 +116,7 @@ try {
   if (problems.length) throw new Error(`the page reported errors: ${problems.join("; ")}`);
   if (![...auto, ...full].some((r) => r > 0)) throw new Error("no frames drawn");
 } finally {
+  for (const w of spinners) await w.terminate();
   if (chromium) await chromium.close();
   server.stop();
 }
