@@ -391,10 +391,7 @@ export class AdaptiveMesh {
   }
 
   // Whether a fan is within the tolerances at every particle of its block
-  // and at the centres of the cells on its anti-diagonal. The fan's edges
-  // from the centre to p10 and p01 cross those cells against their own
-  // diagonal, through their centres; every other edge runs along the full
-  // mesh's lines.
+  // and at the centres of the cells on its anti-diagonal.
   fanFits(i0, j0, S, m) {
     const { nx, p, c } = this;
     for (let v = 0; v <= S; v++) {
@@ -403,17 +400,31 @@ export class AdaptiveMesh {
         const a = 3 * k;
         const q = 4 * k;
         if (!this.fanNear(i0, j0, S, m, u, v, p[a], p[a + 1], p[a + 2], c[q], c[q + 1], c[q + 2])) return false;
-        if (u + v !== S - 1) continue;
-        // The centre of cell (u, v): the middle of its p00-p11 diagonal.
-        const e = a + 3 * (nx + 1);
-        const f = q + 4 * (nx + 1);
-        const ok = this.fanNear(
-          i0, j0, S, m, u + 0.5, v + 0.5,
-          0.5 * (p[a] + p[e]), 0.5 * (p[a + 1] + p[e + 1]), 0.5 * (p[a + 2] + p[e + 2]),
-          0.5 * (c[q] + c[f]), 0.5 * (c[q + 1] + c[f + 1]), 0.5 * (c[q + 2] + c[f + 2]),
-        );
-        if (!ok) return false;
       }
+    }
+    return this.fanCentres(i0, j0, S, m);
+  }
+
+  // The centres of a fan's anti-diagonal cells (u + v = S - 1): the fan's
+  // edges from the centre to p10 and p01 cross those cells against their
+  // own diagonal, through their centres; every other edge runs along the
+  // full mesh's lines. A cell's centre is the middle of its p00-p11
+  // diagonal.
+  fanCentres(i0, j0, S, m) {
+    const { nx, p, c } = this;
+    for (let u = 0; u < S; u++) {
+      const v = S - 1 - u;
+      const k = (j0 + v) * nx + i0 + u;
+      const a = 3 * k;
+      const q = 4 * k;
+      const e = a + 3 * (nx + 1);
+      const f = q + 4 * (nx + 1);
+      const ok = this.fanNear(
+        i0, j0, S, m, u + 0.5, v + 0.5,
+        0.5 * (p[a] + p[e]), 0.5 * (p[a + 1] + p[e + 1]), 0.5 * (p[a + 2] + p[e + 2]),
+        0.5 * (c[q] + c[f]), 0.5 * (c[q + 1] + c[f + 1]), 0.5 * (c[q + 2] + c[f + 2]),
+      );
+      if (!ok) return false;
     }
     return true;
   }

@@ -304,3 +304,20 @@ test("a block cut by the grid is checked where its diagonal crosses the full mes
   // Checked at its particles alone, the cut block would pass.
   needsCheck(nx, ny, bump, camera(0.5, 0.5, d, 2.4), pixels, TOL, "fullNear", 3 * TOL, 4);
 });
+
+test("a fan is checked where its anti-diagonal edges cross the cells", () => {
+  // 9 x 9, a tolerance of 1 px. Particle (1, 1), 5 px out, keeps the cells
+  // left of the block of 2 x 2 cells at (2, 0) fine, so that block is a
+  // fan through (2, 1). In it the centre (3, 1) is 0.9 px down and
+  // (3, 0) and (4, 1) are 0.9 px up: as two triangles and as a fan every
+  // particle is within 1 px, but the fan's edge from (3, 1) to (4, 0)
+  // crosses cell (3, 0) at its centre, where the full mesh is 0.9 px up
+  // and the fan 0.45 px down.
+  const d = 3;
+  const pixels = 400;
+  const tol = 1;
+  const px = (x) => (x * tol * d) / pixels;
+  const at = { "1,1": 5, "3,1": -0.9, "3,0": 0.9, "4,1": 0.9 };
+  const bump = (i, j) => px(at[`${i},${j}`] || 0);
+  needsCheck(9, 9, bump, camera(0.2, 0.2, d, 2.4), pixels, tol, "fanCentres", 1.2 * tol, 1);
+});
