@@ -108,6 +108,7 @@ export function columnPoints(n, x, y) {
   const out = [];
   let col = null;
   let first = -1, low = -1, high = -1, last = -1;
+  let lowY = 0, highY = 0;
   const close = () => {
     if (first < 0) return;
     const keep = [first, low, high, last].sort((p, q) => p - q);
@@ -121,10 +122,17 @@ export function columnPoints(n, x, y) {
       close();
       col = c;
       first = low = high = last = p;
+      lowY = highY = v;
       continue;
     }
-    if (v < y(low)) low = p;
-    if (v > y(high)) high = p;
+    if (v < lowY) {
+      low = p;
+      lowY = v;
+    }
+    if (v > highY) {
+      high = p;
+      highY = v;
+    }
     last = p;
   }
   close();

@@ -251,7 +251,8 @@ export class ClothGL {
     this.Index = Index;
     this.tri = new Index(triangles);
     this.fullTriangles = 2 * Math.max(0, nx - 1) * Math.max(0, ny - 1);
-    this.lod = new AdaptiveMesh(nx, ny);
+    // Only dense cloths are simplified (draw()).
+    this.lod = this.fullTriangles >= DENSE_TRIANGLES ? new AdaptiveMesh(nx, ny) : null;
     this.positions = new Float32Array(3 * n);
     this.normals = new Float32Array(3 * n);
     this.strain = new Float32Array(n);
@@ -301,7 +302,7 @@ export class ClothGL {
     gl.bindVertexArray(this.lodVao);
     attr(0, this.posBuf, 3);
     attr(1, this.colorBuf, 4, gl.UNSIGNED_BYTE);
-    this.lodBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.lod.indices, gl.DYNAMIC_DRAW);
+    this.lodBuf = buf(gl.ELEMENT_ARRAY_BUFFER, this.lod ? this.lod.indices : new Index(0), gl.DYNAMIC_DRAW);
     this.pointVao = gl.createVertexArray();
     gl.bindVertexArray(this.pointVao);
     attr(0, this.posBuf, 3);

@@ -6,6 +6,7 @@
 // positions (for picking) and the colour scale's range, and decides when a
 // picture is due.
 
+import { deviceSize } from "./canvas.js";
 import { ClothGL, COOL_WARM } from "./gl.js";
 import { FrameQueue } from "./frames.js";
 import { obstacleMeshes } from "./obstacles.js";
@@ -94,8 +95,7 @@ export class ClothView {
   // The drawing buffer's size, in device pixels, that matches the canvas on
   // screen.
   bufferSize() {
-    const dpr = window.devicePixelRatio || 1;
-    return [Math.max(1, Math.round(this.css[0] * dpr)), Math.max(1, Math.round(this.css[1] * dpr))];
+    return deviceSize(this.css[0], this.css[1]);
   }
 
   // A new cloth (from `hello`), with the spec's obstacles (may be absent).

@@ -12,9 +12,8 @@
 // It prints each window's figure (frames drawn and received per second, the
 // share of pictures drawn with the simplified mesh and the triangles drawn
 // a picture, and the CPU time all chromium processes spent per frame
-// drawn), then the median; first as
-// the viewer draws by default, then with "full mesh always" ticked (every
-// triangle in every picture). On a small shared machine the windows differ
+// drawn), then the median; first as the viewer draws by default, then with
+// "full mesh always" ticked (every triangle in every picture). On a small shared machine the windows differ
 // a lot: the CPU per frame says more about the page's own cost than any
 // single rate does. Not a test: it asserts nothing about speed and fails
 // only when the page does (a console error, no frames).
