@@ -631,7 +631,7 @@ function main() {
   // Drop the stream as a network failure would (the viewer reconnects).
   telar.dropConnection = () => ws && ws.close(4000, "dropped by telar.dropConnection");
   telar.setCanvasSize = (w, h) => {
-    const c = $("gl");
+    const c = $("gl-wrap");
     c.style.flex = "none";
     c.style.width = `${w}px`;
     c.style.height = `${h}px`;

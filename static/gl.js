@@ -221,9 +221,24 @@ export function gridLines(tri, nx) {
   return new Uint32Array(out);
 }
 
+// The canvas is drawn upside down and shown flipped back by CSS. WebGL's
+// rows run bottom to top, so a compositor shows a WebGL canvas flipped. In
+// software compositing (no GPU) a flipped copy cannot be a plain row copy:
+// it goes through the general resampling path, which measured 1.5-2 ms a
+// picture at 1024 x 768 against 0.3-0.4 ms for the plain copy that the
+// double flip allows (README, "Drawing rate"). Drawn upside down, the
+// CSS flip cancels the compositor's, and the picture is the same.
+// `vp` (column major) seen through the flip: clip-space y negated.
+function flipY(vp) {
+  const out = Float32Array.from(vp);
+  for (let c = 0; c < 4; c++) out[4 * c + 1] = -out[4 * c + 1];
+  return out;
+}
+
 export class ClothGL {
   constructor(canvas) {
     this.canvas = canvas;
+    canvas.style.transform = "scaleY(-1)";
     // Opaque (alpha: false): the page compositor copies the canvas instead
     // of blending it.
     const gl = canvas.getContext("webgl2", { antialias: !softwareWebGL(), alpha: false });
@@ -356,13 +371,13 @@ export class ClothGL {
     });
   }
 
-  // The obstacles at simulated time `t`, s.
-  drawSolids(s) {
+  // The obstacles at simulated time `s.time`, s, seen through `vp`.
+  drawSolids(s, vp) {
     const gl = this.gl;
     if (!this.solids.length) return;
     const p = this.solid;
     gl.useProgram(p.prog);
-    gl.uniformMatrix4fv(p.u.uMVP, false, s.vp);
+    gl.uniformMatrix4fv(p.u.uMVP, false, vp);
     gl.uniform3f(p.u.uEye, s.eye[0], s.eye[1], s.eye[2]);
     const t = s.time || 0;
     for (const o of this.solids) {
@@ -547,9 +562,10 @@ export class ClothGL {
       }
     }
     this.trianglesDrawn = count / 3;
+    const vp = flipY(s.vp);
     gl.enable(gl.DEPTH_TEST);
     gl.disable(gl.CULL_FACE);
-    this.drawSolids(s);
+    this.drawSolids(s, vp);
     // Pushed back only where the springs are drawn over it (a slope-scaled
     // offset costs each triangle some work in software).
     if (s.showSprings) {
@@ -558,11 +574,11 @@ export class ClothGL {
     }
     if (dense) {
       gl.useProgram(this.lit.prog);
-      gl.uniformMatrix4fv(this.lit.u.uMVP, false, s.vp);
+      gl.uniformMatrix4fv(this.lit.u.uMVP, false, vp);
       gl.bindVertexArray(this.simplified ? this.lodVao : this.litVao);
     } else {
       gl.useProgram(this.mesh.prog);
-      gl.uniformMatrix4fv(this.mesh.u.uMVP, false, s.vp);
+      gl.uniformMatrix4fv(this.mesh.u.uMVP, false, vp);
       gl.uniform2f(this.mesh.u.uRange, s.range[0], s.range[1]);
       gl.uniform3f(this.mesh.u.uEye, s.eye[0], s.eye[1], s.eye[2]);
       gl.bindVertexArray(this.meshVao);
@@ -572,7 +588,7 @@ export class ClothGL {
 
     const o = this.overlay;
     gl.useProgram(o.prog);
-    gl.uniformMatrix4fv(o.u.uMVP, false, s.vp);
+    gl.uniformMatrix4fv(o.u.uMVP, false, vp);
     gl.uniform4f(o.u.uPinColor, 1.0, 0.8, 0.1, 1.0);
     if (s.showSprings) {
       gl.uniform1i(o.u.uMode, 2);
