@@ -611,7 +611,7 @@ const sep = new Chart($("chart-sep"), "mean separation", "m", [{ key: "mean_sepa
 function main() {
   fillPresets();
   try {
-    view = new ClothView($("gl"));
+    view = new ClothView($("gl"), $("gl-canvas"));
   } catch (e) {
     banner(`Cannot draw: ${e.message}`);
     console.error(e);
@@ -631,7 +631,7 @@ function main() {
   // Drop the stream as a network failure would (the viewer reconnects).
   telar.dropConnection = () => ws && ws.close(4000, "dropped by telar.dropConnection");
   telar.setCanvasSize = (w, h) => {
-    const c = $("gl-wrap");
+    const c = $("gl");
     c.style.flex = "none";
     c.style.width = `${w}px`;
     c.style.height = `${h}px`;

@@ -235,10 +235,85 @@ function flipY(vp) {
   return out;
 }
 
+// The view is W x H pixels, but its canvas covers only the part of it that
+// a picture can change: where the cloth and its markers are, on a
+// background of the clear colour (the view element's own, in CSS). In
+// software WebGL every pixel of the canvas costs in every picture whatever
+// it shows: the clear, the read back into the page (3 MB at 1024 x 768),
+// and the compositor's copy. A hanging sheet covers about a quarter of the
+// view.
+//
+// The canvas is sized in steps of REGION_STEP pixels, with a step to spare
+// (half each way), and keeps its size while what is drawn fits in it and
+// is not REGION_SLACK steps smaller: resizing it reallocates its buffers,
+// moving it costs nothing.
+export const REGION_STEP = 32;
+const REGION_SLACK = 4;
+
+// The rectangle {x, y, w, h} of a W x H view (pixels, from the top left),
+// that holds particles 0..n-1 of `positions` seen through `vp`, `margin`
+// pixels around them; near `current` (the last one), as above. The whole
+// view when a particle is at or behind the eye, or not finite.
+export function drawnRegion(positions, n, vp, W, H, margin, current) {
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  for (let k = 0, a = 0; k < n; k++, a += 3) {
+    const x = positions[a], y = positions[a + 1], z = positions[a + 2];
+    const cw = vp[3] * x + vp[7] * y + vp[11] * z + vp[15];
+    if (!(cw > 0)) return { x: 0, y: 0, w: W, h: H };
+    const px = (vp[0] * x + vp[4] * y + vp[8] * z + vp[12]) / cw;
+    const py = (vp[1] * x + vp[5] * y + vp[9] * z + vp[13]) / cw;
+    if (px < x0) x0 = px;
+    if (px > x1) x1 = px;
+    if (py < y0) y0 = py;
+    if (py > y1) y1 = py;
+  }
+  if (!(x1 >= x0 && y1 >= y0)) return { x: 0, y: 0, w: W, h: H };
+  // NDC to pixels from the top left; y turns over.
+  const G = REGION_STEP;
+  const clamp = (v, lo, hi) => Math.max(lo, Math.min(hi, v));
+  const left = clamp(Math.floor((((x0 + 1) / 2) * W - margin) / G) * G, 0, W);
+  const right = clamp(Math.ceil((((x1 + 1) / 2) * W + margin) / G) * G, 0, W);
+  const top = clamp(Math.floor((((1 - y1) / 2) * H - margin) / G) * G, 0, H);
+  const bottom = clamp(Math.ceil((((1 - y0) / 2) * H + margin) / G) * G, 0, H);
+  const needW = right - left;
+  const needH = bottom - top;
+  if (needW <= 0 || needH <= 0) return { x: 0, y: 0, w: Math.min(W, G), h: Math.min(H, G) };
+  const keep = (have, need, all) => have >= need && (have <= need + REGION_SLACK * G || have === all);
+  let w, h;
+  if (current && current.w <= W && current.h <= H && keep(current.w, needW, W) && keep(current.h, needH, H)) {
+    w = current.w;
+    h = current.h;
+  } else {
+    w = Math.min(W, needW + G);
+    h = Math.min(H, needH + G);
+  }
+  const x = clamp(left - Math.floor((w - needW) / 2), 0, W - w);
+  const y = clamp(top - Math.floor((h - needH) / 2), 0, H - h);
+  return { x, y, w, h };
+}
+
+// `vp` for a canvas that covers pixels [r.x, r.x + r.w) x [r.y, r.y + r.h)
+// of a W x H view: the same pixels as the whole view's, in clip space
+// scaled and shifted to the rectangle.
+export function regionView(vp, r, W, H) {
+  const a = W / r.w, bx = (W - 2 * r.x) / r.w - 1;
+  const c = H / r.h, by = 1 - H / r.h + (2 * r.y) / r.h;
+  const out = Float32Array.from(vp);
+  for (let col = 0; col < 4; col++) {
+    const wc = vp[4 * col + 3];
+    out[4 * col] = a * vp[4 * col] + bx * wc;
+    out[4 * col + 1] = c * vp[4 * col + 1] + by * wc;
+  }
+  return out;
+}
+
 export class ClothGL {
   constructor(canvas) {
     this.canvas = canvas;
-    canvas.style.transform = "scaleY(-1)";
+    // The part of the view the canvas covers (drawnRegion), and where the
+    // canvas was last placed.
+    this.region = null;
+    this.placed = "";
     // Opaque (alpha: false): the page compositor copies the canvas instead
     // of blending it.
     const gl = canvas.getContext("webgl2", { antialias: !softwareWebGL(), alpha: false });
@@ -510,21 +585,38 @@ export class ClothGL {
     }
   }
 
-  // One picture. `s`: width and height of the drawing buffer in pixels,
-  // vp (the view-projection matrix), eye, pixels (the size on screen, in
-  // pixels, of a unit length at unit distance), range (of the colour
-  // scale), showParticles, showSprings, fullDetail (never the
-  // simplified mesh), time (simulated, s: where moving obstacles are).
-  // Null vp: the background only.
+  // One picture. `s`: width and height of the view in pixels (device
+  // pixels, the drawing buffer's scale), vp (the view-projection matrix),
+  // eye, pixels (the size on screen, in pixels, of a unit length at unit
+  // distance), range (of the colour scale), showParticles, showSprings,
+  // fullDetail (never the simplified mesh), whole (the canvas covers the
+  // whole view, not only what is drawn), time (simulated, s: where moving
+  // obstacles are). Null vp: the background only.
   draw(s) {
     const gl = this.gl;
     const c = this.canvas;
-    if (c.width !== s.width || c.height !== s.height) {
-      c.width = s.width;
-      c.height = s.height;
+    const W = s.width, H = s.height;
+    // Pinned particles' markers are the largest thing drawn around a
+    // particle: 2.2 times the point size across.
+    const size = Math.max(2, Math.min(8, (0.25 * H) / Math.max(this.nx || 1, this.ny || 1)));
+    let r = { x: 0, y: 0, w: W, h: H };
+    // Obstacles reach beyond the cloth (a floor, all of the view).
+    if (!s.whole && this.n && s.vp && !this.solids.length) {
+      r = drawnRegion(this.positions, this.n, s.vp, W, H, Math.ceil(1.1 * size) + 2, this.region);
     }
+    this.region = r;
+    const dpr = window.devicePixelRatio || 1;
+    if (c.width !== r.w || c.height !== r.h) {
+      c.width = r.w;
+      c.height = r.h;
+      c.style.width = `${r.w / dpr}px`;
+      c.style.height = `${r.h / dpr}px`;
+    }
+    const placed = `translate(${r.x / dpr}px, ${r.y / dpr}px) scaleY(-1)`;
+    if (placed !== this.placed) c.style.transform = this.placed = placed;
     gl.viewport(0, 0, c.width, c.height);
-    gl.clearColor(0.11, 0.12, 0.14, 1);
+    // The view element's background (style.css, #gl): #1c1f24.
+    gl.clearColor(28 / 255, 31 / 255, 36 / 255, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     if (!this.n || !s.vp) return;
     const dense = this.tri.length >= 3 * DENSE_TRIANGLES;
@@ -562,7 +654,7 @@ export class ClothGL {
       }
     }
     this.trianglesDrawn = count / 3;
-    const vp = flipY(s.vp);
+    const vp = flipY(regionView(s.vp, r, W, H));
     gl.enable(gl.DEPTH_TEST);
     gl.disable(gl.CULL_FACE);
     this.drawSolids(s, vp);
@@ -596,7 +688,6 @@ export class ClothGL {
       gl.bindVertexArray(this.lineVao);
       gl.drawElements(gl.LINES, this.lineCount, gl.UNSIGNED_INT, 0);
     }
-    const size = Math.max(2, Math.min(8, (0.25 * c.height) / Math.max(this.nx, this.ny)));
     gl.uniform1f(o.u.uSize, size);
     if (s.showParticles) {
       gl.uniform1i(o.u.uMode, 0);

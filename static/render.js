@@ -59,13 +59,20 @@ export function afterFrame(f, priority = "user-blocking") {
 }
 
 export class ClothView {
-  constructor(canvas) {
+  // `element`: the view on the page, which takes the pointer and sets the
+  // size; `canvas`: the WebGL canvas inside it, which covers the part of it
+  // a picture draws (gl.js, drawnRegion).
+  constructor(element, canvas) {
+    this.element = element;
     this.canvas = canvas;
     this.showParticles = false;
     this.showSprings = false;
     // Never the simplified mesh (gl.js, lod.js); how many pictures used it,
     // and how many triangles all pictures drew.
     this.fullDetail = false;
+    // The canvas covers the whole view in every picture, not only what is
+    // drawn (for comparisons).
+    this.wholeCanvas = false;
     this.simplifiedDrawn = 0;
     this.trianglesDrawn = 0;
     this.range = [0, 0];
@@ -79,21 +86,20 @@ export class ClothView {
     this.onDrawn = () => {};
     this.drawing = new ClothGL(canvas);
     this.queue = new FrameQueue();
-    // The canvas's size on screen, in CSS pixels, as the browser last laid
+    // The view's size on screen, in CSS pixels, as the browser last laid
     // it out: reading clientWidth in every frame would make the page lay
     // itself out then, whenever anything had changed.
-    this.css = [canvas.clientWidth, canvas.clientHeight];
+    this.css = [element.clientWidth, element.clientHeight];
     if (typeof ResizeObserver === "function") {
       new ResizeObserver((entries) => {
         const r = entries[entries.length - 1].contentRect;
         this.css = [r.width, r.height];
         this.dirty = true;
-      }).observe(canvas);
+      }).observe(element);
     }
   }
 
-  // The drawing buffer's size, in device pixels, that matches the canvas on
-  // screen.
+  // The view's size in device pixels (the drawing buffer's scale).
   bufferSize() {
     return deviceSize(this.css[0], this.css[1]);
   }
@@ -262,6 +268,7 @@ export class ClothView {
       showParticles: this.showParticles,
       showSprings: this.showSprings,
       fullDetail: this.fullDetail,
+      whole: this.wholeCanvas,
       time: this.time,
     };
     this.drawing.draw(state);
@@ -270,7 +277,7 @@ export class ClothView {
     this.onDrawn();
   }
 
-  // Particle k in CSS pixels from the canvas's top left, or null if behind.
+  // Particle k in CSS pixels from the view's top left, or null if behind.
   project(k) {
     const vp = this.vp || this.matrices();
     const p = this.positions;

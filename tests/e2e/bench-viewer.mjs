@@ -13,7 +13,9 @@
 // share of pictures drawn with the simplified mesh and the triangles drawn
 // a picture, and the CPU time all chromium processes spent per frame
 // drawn), then the median; first as the viewer draws by default, then with
-// "full mesh always" ticked (every triangle in every picture). On a small shared machine the windows differ
+// the canvas over the whole view in every picture (rather than around the
+// cloth), then that and "full mesh always" ticked (every triangle in every
+// picture). On a small shared machine the windows differ
 // a lot: the CPU per frame says more about the page's own cost than any
 // single rate does. Not a test: it asserts nothing about speed and fails
 // only when the page does (a console error, no frames).
@@ -66,10 +68,15 @@ try {
   await page.waitForFunction(() => window.telar.framesDrawn > 3, null, { timeout: 20000 });
   await page.evaluate(() => window.telar.setCanvasSize(1024, 768));
   await page.waitForTimeout(3000);
-  const size = await page.evaluate(() => [document.getElementById("gl").width, document.getElementById("gl").height]);
+  const size = await page.evaluate(() => {
+    const v = document.getElementById("gl").getBoundingClientRect();
+    const c = document.getElementById("gl-canvas");
+    return [v.width, v.height, c.width, c.height];
+  });
   const version = browser.browser()?.version() ?? "?";
   console.log(
-    `viewer benchmark: preset large (64 x 64), canvas ${size[0]} x ${size[1]}, chromium ${version}, ${windows} windows of ${seconds} s` +
+    `viewer benchmark: preset large (64 x 64), view ${size[0]} x ${size[1]} (its canvas ${size[2]} x ${size[3]}, around the cloth), ` +
+      `chromium ${version}, ${windows} windows of ${seconds} s` +
       (busy ? `, ${busy} other thread${busy > 1 ? "s" : ""} spinning` : ""),
   );
   const median = (xs) => xs.slice().sort((p, q) => p - q)[Math.floor(xs.length / 2)];
@@ -104,16 +111,21 @@ try {
     );
     return rates;
   };
-  const auto = await measure("as drawn by default (simplified where no particle moves by 0.5 px nor its colour by 2 levels):");
+  const auto = await measure(
+    "as drawn by default (the canvas around the cloth; the mesh simplified where no particle moves by 0.5 px nor its colour by 2 levels):",
+  );
+  await page.evaluate(() => (window.telar.view.wholeCanvas = true));
+  await page.waitForTimeout(1000);
+  const whole = await measure("the canvas over the whole view (1024 x 768), the mesh simplified:");
   await page.check("#full-detail");
   await page.waitForTimeout(1000);
-  const full = await measure("full mesh always:");
-  // The share of the canvas the cloth covers: the cost of a picture grows with it.
+  const full = await measure("the canvas over the whole view, full mesh always:");
+  // The share of the view the cloth covers: the cost of a picture grows with it.
   const png = await page.locator("#gl").screenshot();
   const { lit, total } = await pixelStats(page, png);
-  console.log(`the cloth covers ${((100 * lit) / total).toFixed(0)}% of the canvas`);
+  console.log(`the cloth covers ${((100 * lit) / total).toFixed(0)}% of the view`);
   if (problems.length) throw new Error(`the page reported errors: ${problems.join("; ")}`);
-  if (![...auto, ...full].some((r) => r > 0)) throw new Error("no frames drawn");
+  if (![...auto, ...whole, ...full].some((r) => r > 0)) throw new Error("no frames drawn");
 } finally {
   for (const w of spinners) await w.terminate();
   if (chromium) await chromium.close();

@@ -358,6 +358,43 @@ test("viewer: the simplified mesh draws the full mesh's picture but for its outl
   await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
 });
 
+test("viewer: the canvas around the cloth draws the picture of a canvas over the whole view", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  await page.setViewportSize({ width: 1400, height: 1000 });
+  const id = await createFromPreset(page, "large");
+  await page.evaluate(() => window.telar.setCanvasSize(1024, 768));
+  await page.waitForTimeout(1500);
+  await page.click("#pause");
+  await until("paused", () => page.evaluate(() => window.telar.status === "paused"));
+  await page.waitForTimeout(300);
+  const picture = async (whole, file) => {
+    const n = await page.evaluate((whole) => {
+      window.telar.view.wholeCanvas = whole;
+      window.telar.view.dirty = true;
+      return window.telar.framesDrawn;
+    }, whole);
+    await page.waitForFunction((n) => window.telar.framesDrawn > n, n);
+    await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
+    const canvas = await page.evaluate(() => [document.getElementById("gl-canvas").width, document.getElementById("gl-canvas").height]);
+    return { canvas, png: await page.locator("#gl").screenshot({ path: join(shots, file) }) };
+  };
+  const part = await picture(false, "region-part.png");
+  const whole = await picture(true, "region-whole.png");
+  assert.deepEqual(whole.canvas, [1024, 768]);
+  assert.ok(part.canvas[0] * part.canvas[1] < 0.5 * 1024 * 768, `the canvas covers the cloth only: ${part.canvas}`);
+  // Strict: a pixel differs if any of its channels does by more than 1.
+  const d = await pixelDiff(page, whole.png, part.png, 3);
+  console.log(`canvas ${part.canvas.join(" x ")} against 1024 x 768: ${d.differ} of ${d.total} pixels differ (the cloth covers ${d.lit})`);
+  assert.ok(d.lit > 0.1 * d.total, `the cloth is drawn (${d.lit} pixels)`);
+  // The same pixels but for rounding on the outline (the two projections
+  // differ in the last bits).
+  assert.ok(d.differ <= 0.02 * d.outline, `${d.differ} pixels differ (the outline has ${d.outline})`);
+  assert.deepEqual(problems, []);
+  await page.close();
+  await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
+});
+
 test("viewer: frames drawn per second, 64 x 64 at 60 fps on 1024 x 768", async () => {
   const problems = [];
   const page = await newPage(problems);
@@ -369,11 +406,16 @@ test("viewer: frames drawn per second, 64 x 64 at 60 fps on 1024 x 768", async (
   await page.waitForTimeout(10000);
   const [f1, r1, t1] = await page.evaluate(() => [window.telar.framesDrawn, window.telar.framesReceived, performance.now()]);
   const secs = (t1 - t0) / 1000;
-  const size = await page.evaluate(() => [document.getElementById("gl").width, document.getElementById("gl").height]);
+  const size = await page.evaluate(() => {
+    const v = document.getElementById("gl").getBoundingClientRect();
+    const c = document.getElementById("gl-canvas");
+    return [v.width, v.height, c.width, c.height];
+  });
   console.log(
     `viewer fps: ${((f1 - f0) / secs).toFixed(1)} frames drawn/s, ${((r1 - r0) / secs).toFixed(1)} frames received/s ` +
-      `(64 x 64 cloth streaming at 60 fps, canvas ${size[0]} x ${size[1]}, headless chromium, software WebGL)`,
+      `(64 x 64 cloth streaming at 60 fps, view ${size[0]} x ${size[1]}, its canvas ${size[2]} x ${size[3]} around the cloth, headless chromium, software WebGL)`,
   );
+  assert.deepEqual(size.slice(0, 2), [1024, 768]);
   assert.ok(f1 > f0, "no frames drawn");
   assert.deepEqual(problems, []);
   await page.close();
