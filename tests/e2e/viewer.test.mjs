@@ -314,8 +314,8 @@ test("viewer: the spec's obstacles are drawn", async () => {
   assert.deepEqual(problems, []);
 });
 
-test("viewer: the simplified mesh draws the full mesh's picture but for its outline", async () => {
-  const problems = [];
+// The large preset in a 1024 x 768 view, paused: pictures of one frame.
+async function pausedLargeSheet(problems) {
   const page = await newPage(problems);
   await page.setViewportSize({ width: 1400, height: 1000 });
   const id = await createFromPreset(page, "large");
@@ -324,22 +324,34 @@ test("viewer: the simplified mesh draws the full mesh's picture but for its outl
   await page.click("#pause");
   await until("paused", () => page.evaluate(() => window.telar.status === "paused"));
   await page.waitForTimeout(300);
-  // One picture each way of the same paused frame.
-  const picture = async (full, file) => {
-    await page.setChecked("#full-detail", full);
-    const n = await page.evaluate(() => {
-      window.telar.view.dirty = true;
-      return window.telar.framesDrawn;
-    });
-    await page.waitForFunction((n) => window.telar.framesDrawn > n, n);
-    // Drawn just after a display frame, shown at the next one.
-    await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
-    const simplified = await page.evaluate(() => window.telar.view.drawing.simplified);
-    const triangles = await page.evaluate(() => window.telar.view.drawing.trianglesDrawn);
-    return { simplified, triangles, png: await page.locator("#gl").screenshot({ path: join(shots, file) }) };
-  };
-  const simple = await picture(false, "lod-simplified.png");
-  const full = await picture(true, "lod-full.png");
+  return { page, id };
+}
+
+// A new picture of the paused frame, on screen: its screenshot, whether it
+// was simplified, its triangles and the canvas's size.
+async function redrawn(page, file) {
+  const n = await page.evaluate(() => {
+    window.telar.view.dirty = true;
+    return window.telar.framesDrawn;
+  });
+  await page.waitForFunction((n) => window.telar.framesDrawn > n, n);
+  // Drawn just after a display frame, shown at the next one.
+  await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
+  const [simplified, triangles, canvas] = await page.evaluate(() => {
+    const d = window.telar.view.drawing;
+    const c = document.getElementById("gl-canvas");
+    return [d.simplified, d.trianglesDrawn, [c.width, c.height]];
+  });
+  return { simplified, triangles, canvas, png: await page.locator("#gl").screenshot({ path: join(shots, file) }) };
+}
+
+test("viewer: the simplified mesh draws the full mesh's picture but for its outline", async () => {
+  const problems = [];
+  const { page, id } = await pausedLargeSheet(problems);
+  await page.setChecked("#full-detail", false);
+  const simple = await redrawn(page, "lod-simplified.png");
+  await page.setChecked("#full-detail", true);
+  const full = await redrawn(page, "lod-full.png");
   assert.equal(simple.simplified, true, "the hanging sheet, far off, is drawn simplified");
   assert.equal(full.simplified, false, "full mesh always draws every triangle");
   assert.equal(full.triangles, 7938);
@@ -360,27 +372,11 @@ test("viewer: the simplified mesh draws the full mesh's picture but for its outl
 
 test("viewer: the canvas around the cloth draws the picture of a canvas over the whole view", async () => {
   const problems = [];
-  const page = await newPage(problems);
-  await page.setViewportSize({ width: 1400, height: 1000 });
-  const id = await createFromPreset(page, "large");
-  await page.evaluate(() => window.telar.setCanvasSize(1024, 768));
-  await page.waitForTimeout(1500);
-  await page.click("#pause");
-  await until("paused", () => page.evaluate(() => window.telar.status === "paused"));
-  await page.waitForTimeout(300);
-  const picture = async (whole, file) => {
-    const n = await page.evaluate((whole) => {
-      window.telar.view.wholeCanvas = whole;
-      window.telar.view.dirty = true;
-      return window.telar.framesDrawn;
-    }, whole);
-    await page.waitForFunction((n) => window.telar.framesDrawn > n, n);
-    await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
-    const canvas = await page.evaluate(() => [document.getElementById("gl-canvas").width, document.getElementById("gl-canvas").height]);
-    return { canvas, png: await page.locator("#gl").screenshot({ path: join(shots, file) }) };
-  };
-  const part = await picture(false, "region-part.png");
-  const whole = await picture(true, "region-whole.png");
+  const { page, id } = await pausedLargeSheet(problems);
+  await page.evaluate(() => (window.telar.view.wholeCanvas = false));
+  const part = await redrawn(page, "region-part.png");
+  await page.evaluate(() => (window.telar.view.wholeCanvas = true));
+  const whole = await redrawn(page, "region-whole.png");
   assert.deepEqual(whole.canvas, [1024, 768]);
   assert.ok(part.canvas[0] * part.canvas[1] < 0.5 * 1024 * 768, `the canvas covers the cloth only: ${part.canvas}`);
   // Strict: a pixel differs if any of its channels does by more than 1.
