@@ -278,7 +278,7 @@ export function drawnRegion(positions, n, vp, W, H, margin, current) {
   const needW = right - left;
   const needH = bottom - top;
   if (needW <= 0 || needH <= 0) return { x: 0, y: 0, w: Math.min(W, G), h: Math.min(H, G) };
-  const keep = (have, need, all) => have >= need && (have <= need + REGION_SLACK * G || have === all);
+  const keep = (have, need, all) => have >= need && have <= Math.min(all, need + REGION_SLACK * G);
   let w, h;
   if (current && current.w <= W && current.h <= H && keep(current.w, needW, W) && keep(current.h, needH, H)) {
     w = current.w;

@@ -99,6 +99,9 @@ test("a sheet that sways keeps the canvas's size; one much smaller or larger doe
   const rs = drawnRegion(small, 64 * 64, VP, W, H, 11, r0);
   assertHolds(rs, small, 11);
   assert.ok(rs.w < r0.w && rs.h < r0.h, `shrinks: ${JSON.stringify(rs)} from ${JSON.stringify(r0)}`);
+  // From the whole view too (a cloth that was large, zoomed out).
+  const fromWhole = drawnRegion(p0, 64 * 64, VP, W, H, 11, { x: 0, y: 0, w: W, h: H });
+  assert.deepEqual(fromWhole, r0);
   const big = sheet(64, 64, 0.04);
   const rb = drawnRegion(big, 64 * 64, VP, W, H, 11, r0);
   assertHolds(rb, big, 11);
