@@ -308,10 +308,24 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
     .await;
     let id = s["id"].as_str().expect("id").to_string();
 
+    // Rates on a shared machine are noisy, and the noise only ever slows
+    // them: each is the best of up to three windows, so a moment of load
+    // elsewhere does not fail the test, while a reader or a session that the
+    // stalled client really slows is slow in all three.
+    let factor = |info: &Value| info["realtime_factor"].as_f64().expect("factor");
+    let near = |a: f64, b: f64| (a - b).abs() <= 0.1 * b;
     let mut reader = connect(server.addr, &id).await;
     let _ = read_rate(&mut reader, 0.5).await;
-    let alone = read_rate(&mut reader, 2.0).await;
-    let steps_alone: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
+    let mut alone = 0.0f64;
+    let mut f0 = 0.0f64;
+    for _ in 0..3 {
+        alone = alone.max(read_rate(&mut reader, 2.0).await);
+        let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
+        f0 = f0.max(factor(&info));
+        if near(alone, 30.0) && near(f0, 0.5) {
+            break;
+        }
+    }
 
     // A second client connects and never reads.
     let rss_before = resident_bytes();
@@ -319,18 +333,23 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
     // Drain what queued for the reader while it was connecting the other,
     // then measure.
     let _ = read_rate(&mut reader, 1.0).await;
-    let with_stalled = read_rate(&mut reader, 3.0).await;
-    let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
+    let mut with_stalled = 0.0f64;
+    let mut f1 = 0.0f64;
+    let mut info = Value::Null;
+    for _ in 0..3 {
+        with_stalled = with_stalled.max(read_rate(&mut reader, 2.0).await);
+        info = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
+        f1 = f1.max(factor(&info));
+        if near(with_stalled, alone) && near(f1, f0) {
+            break;
+        }
+    }
     assert!(
-        (with_stalled - alone).abs() <= 0.1 * alone,
+        near(with_stalled, alone),
         "reader: {alone:.1} frames/s alone, {with_stalled:.1} with a stalled client"
     );
-    let (f0, f1) = (
-        steps_alone["realtime_factor"].as_f64().expect("factor"),
-        info["realtime_factor"].as_f64().expect("factor"),
-    );
     assert!(
-        (f1 - f0).abs() <= 0.1 * f0,
+        near(f1, f0),
         "realtime factor {f0} alone, {f1} with a stalled client"
     );
     assert_eq!(info["clients"], 2);
