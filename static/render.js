@@ -63,7 +63,6 @@ export class ClothView {
   // size; `canvas`: the WebGL canvas inside it, which covers the part of it
   // a picture draws (gl.js, drawnRegion).
   constructor(element, canvas) {
-    this.element = element;
     this.canvas = canvas;
     this.showParticles = false;
     this.showSprings = false;

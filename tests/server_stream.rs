@@ -294,6 +294,35 @@ async fn read_rate(ws: &mut Ws, secs: f64) -> f64 {
     f64::from(n) / start.elapsed().as_secs_f64()
 }
 
+/// The reader's frame rate and the session's realtime factor, each the best
+/// of up to three windows of 2 s, stopping early once both are within 10%
+/// of `expected`; with the session's last state. Rates on a shared machine
+/// are noisy, and the noise only ever slows them: a moment of load
+/// elsewhere slows one window, while a real slow-down shows in all three.
+async fn best_rates(
+    reader: &mut Ws,
+    client: &reqwest::Client,
+    url: &str,
+    expected: (f64, f64),
+) -> (f64, f64, Value) {
+    let (mut rate, mut factor) = (0.0f64, 0.0f64);
+    let mut info = Value::Null;
+    for _ in 0..3 {
+        rate = rate.max(read_rate(reader, 2.0).await);
+        info = get_json(client, url.to_string()).await;
+        factor = factor.max(info["realtime_factor"].as_f64().expect("factor"));
+        if near(rate, expected.0) && near(factor, expected.1) {
+            break;
+        }
+    }
+    (rate, factor, info)
+}
+
+/// Within 10% of `b`.
+fn near(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 0.1 * b
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_client() {
     let _serial = SERIAL.lock().await;
@@ -308,24 +337,11 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
     .await;
     let id = s["id"].as_str().expect("id").to_string();
 
-    // Rates on a shared machine are noisy, and the noise only ever slows
-    // them: each is the best of up to three windows, so a moment of load
-    // elsewhere does not fail the test, while a reader or a session that the
-    // stalled client really slows is slow in all three.
-    let factor = |info: &Value| info["realtime_factor"].as_f64().expect("factor");
-    let near = |a: f64, b: f64| (a - b).abs() <= 0.1 * b;
+    let url = format!("{base}/api/v1/sessions/{id}");
     let mut reader = connect(server.addr, &id).await;
     let _ = read_rate(&mut reader, 0.5).await;
-    let mut alone = 0.0f64;
-    let mut f0 = 0.0f64;
-    for _ in 0..3 {
-        alone = alone.max(read_rate(&mut reader, 2.0).await);
-        let info: Value = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
-        f0 = f0.max(factor(&info));
-        if near(alone, 30.0) && near(f0, 0.5) {
-            break;
-        }
-    }
+    // 30 frames a second at half speed, as asked.
+    let (alone, f0, _) = best_rates(&mut reader, &client, &url, (30.0, 0.5)).await;
 
     // A second client connects and never reads.
     let rss_before = resident_bytes();
@@ -333,17 +349,7 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
     // Drain what queued for the reader while it was connecting the other,
     // then measure.
     let _ = read_rate(&mut reader, 1.0).await;
-    let mut with_stalled = 0.0f64;
-    let mut f1 = 0.0f64;
-    let mut info = Value::Null;
-    for _ in 0..3 {
-        with_stalled = with_stalled.max(read_rate(&mut reader, 2.0).await);
-        info = get_json(&client, format!("{base}/api/v1/sessions/{id}")).await;
-        f1 = f1.max(factor(&info));
-        if near(with_stalled, alone) && near(f1, f0) {
-            break;
-        }
-    }
+    let (with_stalled, f1, info) = best_rates(&mut reader, &client, &url, (alone, f0)).await;
     assert!(
         near(with_stalled, alone),
         "reader: {alone:.1} frames/s alone, {with_stalled:.1} with a stalled client"
