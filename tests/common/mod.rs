@@ -135,11 +135,17 @@ impl Lcg {
 /// Start the built `telar serve` on a free loopback port with `data` as its
 /// data folder; the child and the address it says it listens on.
 pub fn spawn_server(data: &std::path::Path) -> (std::process::Child, String) {
+    spawn_server_with(data, &[])
+}
+
+/// [`spawn_server`] with more `telar serve` arguments (limits, timeouts).
+pub fn spawn_server_with(data: &std::path::Path, args: &[&str]) -> (std::process::Child, String) {
     use std::io::{BufRead, BufReader};
     use std::process::{Command, Stdio};
     let mut child = Command::new(env!("CARGO_BIN_EXE_telar"))
         .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
         .arg(data)
+        .args(args)
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .spawn()
