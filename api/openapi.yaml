@@ -468,7 +468,13 @@ paths:
         (the files stay on disk under the data directory, but can no longer
         be downloaded through the API). WebSocket clients get a `status`
         message and close code 1000. The answer gives the final status:
-        `stopped`, or the status the session had already ended with.
+        `stopped`, or the status the session had already ended with. A
+        worker looks at its stop flag every few milliseconds of stepping,
+        so the answer normally comes at once; if the worker has not stopped
+        within 2 s the answer is 202 with status `stopping`. Either way the
+        session is no longer listed or found from the moment of the
+        request, and its place (in `--max-sessions` and
+        `--max-total-particles`) is freed only once its worker has stopped.
       responses:
         '200':
           description: The session is gone.
@@ -477,6 +483,15 @@ paths:
               schema:
                 $ref: '#/components/schemas/Deleted'
               example: { id: s1, status: stopped, step: 48200 }
+        '202':
+          description: |
+            The session is gone from the API and its worker is stopping; its
+            place is freed when the worker has stopped.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Deleted'
+              example: { id: s1, status: stopping, step: 48200 }
         '404':
           $ref: '#/components/responses/NoSession'
 
@@ -2363,7 +2378,11 @@ components:
           type: string
           description: The deleted session's id.
         status:
-          $ref: '#/components/schemas/Status'
+          description: The final status, or `stopping` (a 202) while its worker stops.
+          oneOf:
+            - $ref: '#/components/schemas/Status'
+            - type: string
+              enum: [stopping]
         step:
           type: integer
           description: The last step it reached.

@@ -102,8 +102,9 @@ async fn reap_idle(state: AppState) {
             let working = s.mode == crate::session::Mode::Batch && !s.live().status.is_final();
             if !working && s.idle_for().is_some_and(|idle| idle > timeout) {
                 tracing::info!(id = %s.id, "stopping an idle session");
-                if let Some(s) = state.registry.remove(&s.id) {
-                    tokio::task::spawn_blocking(move || s.stop_and_join());
+                if let Some(s) = state.registry.retire(&s.id) {
+                    let registry = Arc::clone(&state.registry);
+                    tokio::task::spawn_blocking(move || registry.finish_retiring(&s));
                 }
             }
         }

@@ -282,20 +282,31 @@ async fn get_session(
     Ok(Json(view(&state, &s)))
 }
 
+/// How long `DELETE` waits for a session's worker to stop before it
+/// answers 202 (the place is freed when the worker has stopped).
+const DELETE_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
 async fn delete_session(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Response, ApiError> {
     let s = state
         .registry
-        .remove(&id)
+        .retire(&id)
         .ok_or_else(|| ApiError::not_found(format!("no session {id}")).with_field("id"))?;
-    let stopped = Arc::clone(&s);
-    let _ = tokio::task::spawn_blocking(move || stopped.stop_and_join()).await;
+    let (registry, retired) = (Arc::clone(&state.registry), Arc::clone(&s));
+    let stopping = tokio::task::spawn_blocking(move || registry.finish_retiring(&retired));
+    let stopped = tokio::time::timeout(DELETE_WAIT, stopping).await.is_ok();
     let live = s.live();
-    Ok(Json(
-        json!({ "id": id, "status": live.status, "step": live.step }),
-    ))
+    Ok(if stopped {
+        Json(json!({ "id": id, "status": live.status, "step": live.step })).into_response()
+    } else {
+        (
+            StatusCode::ACCEPTED,
+            Json(json!({ "id": id, "status": "stopping", "step": live.step })),
+        )
+            .into_response()
+    })
 }
 
 async fn control(state: &AppState, id: &str, c: Control) -> Result<Json<Ack>, ApiError> {

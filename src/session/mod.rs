@@ -248,6 +248,9 @@ pub struct Session {
     /// WebSocket clients now.
     pub clients: AtomicUsize,
     last_seen: Mutex<Instant>,
+    /// Deleted or reaped: no longer listed or found, but its place is held
+    /// (it counts against the limits) until its worker has stopped.
+    retiring: AtomicBool,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -312,6 +315,13 @@ impl Session {
             Ok(Ok(result)) => result,
             _ => Err(SessionError::Gone(self.id.clone())),
         }
+    }
+
+    /// Whether the worker thread has ended (or never started).
+    pub fn is_stopped(&self) -> bool {
+        lock(&self.worker)
+            .as_ref()
+            .is_none_or(JoinHandle::is_finished)
     }
 
     /// Ask the worker to stop and wait for it (it finishes its recording).
@@ -434,13 +444,21 @@ impl Registry {
         Ok(session)
     }
 
+    /// The session `id`, unless it is being retired.
     pub fn get(&self, id: &str) -> Option<Arc<Session>> {
-        lock(&self.sessions).get(id).cloned()
+        lock(&self.sessions)
+            .get(id)
+            .filter(|s| !s.retiring.load(Ordering::Acquire))
+            .cloned()
     }
 
-    /// Sessions, oldest first.
+    /// Sessions, oldest first (not those being retired).
     pub fn list(&self) -> Vec<Arc<Session>> {
-        let mut v: Vec<Arc<Session>> = lock(&self.sessions).values().cloned().collect();
+        let mut v: Vec<Arc<Session>> = lock(&self.sessions)
+            .values()
+            .filter(|s| !s.retiring.load(Ordering::Acquire))
+            .cloned()
+            .collect();
         v.sort_by_key(|s| {
             s.id[self.id_prefix.len()..]
                 .trim_start_matches('s')
@@ -450,9 +468,25 @@ impl Registry {
         v
     }
 
-    /// Remove a session from the registry (the caller stops it).
-    pub fn remove(&self, id: &str) -> Option<Arc<Session>> {
-        lock(&self.sessions).remove(id)
+    /// Start retiring session `id` (a DELETE, or the idle reaper): from now
+    /// on it is neither listed nor found, its worker is told to stop, and
+    /// its place still counts against the limits until
+    /// [`Registry::finish_retiring`] has seen the worker end. `None` if there
+    /// is no such session or it is already being retired.
+    pub fn retire(&self, id: &str) -> Option<Arc<Session>> {
+        let s = lock(&self.sessions).get(id).cloned()?;
+        s.retiring
+            .compare_exchange(false, true, Ordering::AcqRel, Ordering::Acquire)
+            .ok()?;
+        s.stop.store(true, Ordering::Release);
+        Some(s)
+    }
+
+    /// Wait for a retiring session's worker to end (blocking), then free its
+    /// place.
+    pub fn finish_retiring(&self, s: &Session) {
+        s.stop_and_join();
+        lock(&self.sessions).remove(&s.id);
     }
 
     /// Refuse new sessions from now on.

@@ -14,7 +14,7 @@ use super::{
     Ack, Command, Control, CreateRequest, Event, Frame, Live, Mode, Session, SessionError, Status,
     lock,
 };
-use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation};
+use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation, Slicer};
 use crate::run::{Recorder, RunStatus};
 
 /// Control operations that may wait for a worker.
@@ -64,6 +64,7 @@ pub(super) fn start(
         worker: Mutex::new(None),
         clients: AtomicUsize::new(0),
         last_seen: Mutex::new(Instant::now()),
+        retiring: AtomicBool::new(false),
     });
     let rest = RestDetector::new(params.rest, params.particles());
     let worker = Worker {
@@ -87,6 +88,8 @@ pub(super) fn start(
         seq: 0,
         rest,
         topology: 0,
+        slicer: Slicer::default(),
+        resets: 0,
     };
     let handle = std::thread::Builder::new()
         .name(format!("telar-{id}"))
@@ -126,6 +129,20 @@ struct Worker {
     /// Rest detection for batch sessions that do not record (a recorder
     /// has its own).
     rest: RestDetector,
+    /// Slice lengths for stepping.
+    slicer: Slicer,
+    /// Resets applied so far (a reset cuts a frame short).
+    resets: u64,
+}
+
+/// How a frame's or chunk's steps went.
+enum Sliced {
+    /// All taken.
+    Done,
+    /// Cut short by a pause or a reset: publish nothing, go round again.
+    Interrupted,
+    /// The worker has ended (stopped or diverged).
+    Ended,
 }
 
 impl Worker {
@@ -180,14 +197,19 @@ impl Worker {
                     carry = owed - n * self.params.dt;
                     n as u64
                 }
-                Mode::Batch => self
-                    .params
-                    .record_every
-                    .min(self.params.steps - self.sim.step_index()),
+                // Up to the next recorded step, counted from step 0, so a
+                // chunk cut short by a pause is finished after the resume and
+                // the recording is the same.
+                Mode::Batch => {
+                    let every = self.params.record_every.max(1);
+                    let next = (self.sim.step_index() / every + 1) * every;
+                    next.min(self.params.steps) - self.sim.step_index()
+                }
             };
-            if let Err(e) = self.sim.advance(steps) {
-                self.end(Status::Diverged, Some(e.to_string()));
-                return;
+            match self.step_in_slices(steps) {
+                Sliced::Done => {}
+                Sliced::Interrupted => continue,
+                Sliced::Ended => return,
             }
             let at_rest = self.publish();
             let latest = lock(&self.live).latest;
@@ -221,12 +243,64 @@ impl Worker {
                     // now instead of building a backlog.
                     let now = Instant::now();
                     if now < deadline {
-                        std::thread::sleep(deadline - now);
+                        self.sleep_until(deadline);
                         deadline += frame_wall;
                     } else {
                         deadline = now + frame_wall;
                     }
                 }
+            }
+        }
+    }
+
+    /// Take `steps` steps a slice of a few milliseconds at a time, looking at
+    /// the stop flag and applying commands between slices (the arithmetic
+    /// is that of one `advance(steps)`).
+    fn step_in_slices(&mut self, steps: u64) -> Sliced {
+        let mut left = steps;
+        while left > 0 {
+            match self.slicer.advance(&mut self.sim, left) {
+                Ok(n) => left -= n,
+                Err(e) => {
+                    self.end(Status::Diverged, Some(e.to_string()));
+                    return Sliced::Ended;
+                }
+            }
+            if self.stop.load(Ordering::Acquire) {
+                self.end(Status::Stopped, Some("stopped".into()));
+                return Sliced::Ended;
+            }
+            let resets = self.resets;
+            while let Ok(c) = self.commands.try_recv() {
+                self.apply(c);
+            }
+            if self.status != Status::Running || self.resets != resets {
+                return Sliced::Interrupted;
+            }
+        }
+        Sliced::Done
+    }
+
+    /// Sleep until `deadline`, waking for the stop flag and commands (a
+    /// frame at 1 fps must not hold a pause for a second).
+    fn sleep_until(&mut self, deadline: Instant) {
+        loop {
+            let now = Instant::now();
+            if now >= deadline || self.stop.load(Ordering::Acquire) {
+                return;
+            }
+            match self
+                .commands
+                .recv_timeout((deadline - now).min(Duration::from_millis(50)))
+            {
+                Ok(c) => {
+                    self.apply(c);
+                    if self.status != Status::Running {
+                        return;
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return,
             }
         }
     }
@@ -403,6 +477,7 @@ impl Worker {
                 }
             }
             Control::Reset => {
+                self.resets += 1;
                 self.sim = Simulation::new(self.params.clone(), self.threads);
                 self.rest = RestDetector::new(self.params.rest, self.params.particles());
                 self.publish_pins();

@@ -17,7 +17,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::spec::{Edge, Plan, Point, with_pins};
-use crate::cloth::{Observer, Params, RestDetector, Simulation};
+use crate::cloth::slice::advance_while;
+use crate::cloth::{Observer, Params, RestDetector, Simulation, Slicer};
 use crate::run::RunStatus;
 
 /// How far a run got, for progress reports and cancellation.
@@ -207,16 +208,29 @@ pub fn run_one(plan: &Plan, point: &Point, repetition: u32, progress: &Progress)
         (o, rest.push(&o))
     };
     record(&sim, &mut result);
+    let mut slicer = Slicer::default();
     while sim.step_index() < full {
         if progress.cancel.load(Ordering::Relaxed) {
             result.status = RunStatus::Interrupted;
             break;
         }
         let n = p.record_every.min(full - sim.step_index());
-        if let Err(e) = sim.advance(n) {
-            result.status = RunStatus::Diverged;
-            result.error = Some(e.to_string());
-            break;
+        // In slices, so that a cancel stops a long record interval at once.
+        let taken = advance_while(&mut sim, n, &mut slicer, || {
+            !progress.cancel.load(Ordering::Relaxed)
+        });
+        match taken {
+            Ok(k) if k < n => {
+                progress.steps_done.fetch_add(k, Ordering::Relaxed);
+                result.status = RunStatus::Interrupted;
+                break;
+            }
+            Ok(_) => {}
+            Err(e) => {
+                result.status = RunStatus::Diverged;
+                result.error = Some(e.to_string());
+                break;
+            }
         }
         progress.steps_done.fetch_add(n, Ordering::Relaxed);
         let (o, at_rest) = record(&sim, &mut result);
