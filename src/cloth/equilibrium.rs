@@ -23,6 +23,9 @@
 //! method). It stops once every free particle's net force is at most
 //! `tolerance` newtons.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use nalgebra::Matrix3;
 use serde::Serialize;
 
@@ -85,6 +88,8 @@ pub struct Equilibrium {
     pub tolerance: f64,
     /// `residual <= tolerance`.
     pub converged: bool,
+    /// Stopped early because the caller's cancel flag was set.
+    pub cancelled: bool,
 }
 
 /// Check that a validated spec has a rest shape this solver can find, and
@@ -210,7 +215,18 @@ fn max_norm(g: &[V3]) -> f64 {
 
 /// Find the rest shape of a validated spec (see the module docs).
 pub fn solve(p: &Params, opts: &EquilibriumOptions) -> Result<Equilibrium, SpecError> {
+    solve_until(p, opts, &Arc::new(AtomicBool::new(false)))
+}
+
+/// [`solve`], stopping within a few conjugate gradient iterations once
+/// `cancel` is set (the shape so far, `cancelled` and not converged).
+pub fn solve_until(
+    p: &Params,
+    opts: &EquilibriumOptions,
+    cancel: &Arc<AtomicBool>,
+) -> Result<Equilibrium, SpecError> {
     check(p, opts)?;
+    let cancelled = || cancel.load(Ordering::Relaxed);
     let mesh = Mesh::new(p);
     let n = mesh.particles();
     let springs = &mesh.springs;
@@ -227,7 +243,7 @@ pub fn solve(p: &Params, opts: &EquilibriumOptions) -> Result<Equilibrium, SpecE
     let mut rhs = vec![V3::zeros(); n];
     let mut inv = Vec::with_capacity(n);
     let mut jac = SpringJacobian::default();
-    let mut cg = Cg::default();
+    let mut cg = Cg::cancellable(Arc::clone(cancel));
     let k_max = springs.k.iter().copied().fold(0.0, f64::max);
     // lambda M is the regularisation: start as stiff as the springs.
     let mut lambda = k_max.max(1.0) / p.mass;
@@ -237,12 +253,15 @@ pub fn solve(p: &Params, opts: &EquilibriumOptions) -> Result<Equilibrium, SpecE
     let g0 = max_norm(&g).max(f64::MIN_POSITIVE);
     let (mut iterations, mut cg_iterations) = (0u32, 0u64);
     let cg_cap = (30 * n).clamp(100, 100_000) as u32;
-    while max_norm(&g) > tolerance && iterations < opts.max_iterations {
+    while max_norm(&g) > tolerance && iterations < opts.max_iterations && !cancelled() {
         iterations += 1;
         jac.update(springs, &x, Hessian::Exact);
         let eta = (max_norm(&g) / g0).sqrt().min(0.1);
         let mut accepted = false;
         for _ in 0..40 {
+            if cancelled() {
+                break;
+            }
             let diag = vec![Matrix3::identity() * (lambda * p.mass); n];
             let op = Operator {
                 springs,
@@ -314,6 +333,7 @@ pub fn solve(p: &Params, opts: &EquilibriumOptions) -> Result<Equilibrium, SpecE
         residual,
         tolerance,
         converged: residual <= tolerance,
+        cancelled: cancelled(),
     })
 }
 

@@ -65,6 +65,9 @@
 //! so conjugate gradients never moves them (the filter `S` of their modified
 //! PCG, for constraints that fix all three components).
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use nalgebra::{Matrix3, Vector3};
 
 use super::forces::ForceModel;
@@ -208,9 +211,23 @@ pub struct Cg {
     z: Vec<V3>,
     p: Vec<V3>,
     q: Vec<V3>,
+    /// When set, a solve looks at it every [`CANCEL_EVERY`] iterations and
+    /// stops (unconverged) once it is true.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
+/// Iterations between two looks at [`Cg::cancel`].
+const CANCEL_EVERY: u32 = 16;
+
 impl Cg {
+    /// A solver whose solves stop once `cancel` turns true.
+    pub fn cancellable(cancel: Arc<AtomicBool>) -> Self {
+        Cg {
+            cancel: Some(cancel),
+            ..Cg::default()
+        }
+    }
+
     /// Solve `A x = b` from the guess in `x` (filtered first), with the
     /// Jacobi preconditioner `inv_diag`, to `|r|_P <= tolerance |b|_P` in
     /// the norm `|r|_P^2 = r^T P r`, or `max_iterations`.
@@ -248,6 +265,14 @@ impl Cg {
             indefinite: false,
         };
         while !out.converged && out.iterations < max_iterations {
+            if out.iterations.is_multiple_of(CANCEL_EVERY)
+                && self
+                    .cancel
+                    .as_ref()
+                    .is_some_and(|c| c.load(Ordering::Relaxed))
+            {
+                break;
+            }
             op.apply(&self.p, &mut self.q);
             let pq = dot(&self.p, &self.q);
             if pq.is_nan() || pq <= 0.0 {
