@@ -1013,6 +1013,14 @@ paths:
         and run are ignored. The answer comes once the solve ends (it runs
         off the request threads).
 
+        A solve is a bounded job (`docs/limits.md`): at most
+        `--max-equilibrium-solves` run at once (429 past it); one that runs
+        for `--equilibrium-timeout` seconds stops and is answered 200 with
+        the shape so far, `converged: false`, `cancelled: true` and
+        `stopped: time_limit`; one whose client closes the connection stops
+        within a second; at shutdown a running solve stops and is answered
+        503.
+
         Refused with 422 `invalid_body` for a body of the wrong shape, 422
         `invalid_spec` for a spec that breaks a rule, that has a wind force
         (`spec.wind.viscosity`: the wind's force along the surface normal
@@ -1034,13 +1042,29 @@ paths:
                 pins: { preset: top_corners }
       responses:
         '200':
-          description: The solve ended (see `converged`).
+          description: The solve ended (see `converged`), or reached the time limit (`stopped`).
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/EquilibriumReport'
         '400':
           $ref: '#/components/responses/MalformedJson'
+        '429':
+          description: '`--max-equilibrium-solves` solves are running.'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error:
+                  code: limit_reached
+                  message: 2 equilibrium solves are running, this server's limit (--max-equilibrium-solves); try again when one ends
+        '503':
+          description: The server is shutting down (a running solve is stopped and answered so).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
         '413':
           $ref: '#/components/responses/BodyTooLarge'
         '415':
@@ -2585,13 +2609,20 @@ components:
     EquilibriumReport:
       type: object
       description: What `equilibrium.json` holds, and the shape.
-      required: [spec, converged, iterations, cg_iterations, residual, tolerance, energy, mean_separation, max_strain, particles, pinned, wall_time, xyz]
+      required: [spec, converged, cancelled, iterations, cg_iterations, residual, tolerance, energy, mean_separation, max_strain, particles, pinned, wall_time, xyz]
       properties:
         spec:
           $ref: '#/components/schemas/ClothSpec'
         converged:
           type: boolean
           description: The largest net force on a free particle is within `tolerance`.
+        cancelled:
+          type: boolean
+          description: Stopped from outside before it ended (see `stopped`); the shape is the one reached so far.
+        stopped:
+          type: string
+          enum: [time_limit]
+          description: Present when the server stopped the solve; `time_limit` after `--equilibrium-timeout` seconds.
         iterations:
           type: integer
           description: Newton iterations.

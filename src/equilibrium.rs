@@ -4,12 +4,14 @@
 //! and `POST /api/v1/equilibrium`.
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::cloth::equilibrium::{EnergyBreakdown, EquilibriumOptions, solve};
+use crate::cloth::equilibrium::{EnergyBreakdown, EquilibriumOptions, solve_until};
 use crate::cloth::{ClothSpec, Observer, Params, Simulation, SpecError};
 use crate::io::atomic::write_atomic;
 use crate::io::xyz::format_frame;
@@ -21,6 +23,9 @@ pub struct EquilibriumReport {
     pub spec: ClothSpec,
     /// The largest net force on a free particle is within `tolerance`.
     pub converged: bool,
+    /// Stopped early from outside (a server's time limit, its client gone,
+    /// shutdown): the shape so far, not converged.
+    pub cancelled: bool,
     /// Newton iterations.
     pub iterations: u32,
     /// Conjugate gradient iterations over all Newton iterations.
@@ -47,8 +52,19 @@ pub fn equilibrium(
     params: &Params,
     opts: &EquilibriumOptions,
 ) -> Result<(EquilibriumReport, String), SpecError> {
+    equilibrium_until(spec, params, opts, &Arc::new(AtomicBool::new(false)))
+}
+
+/// [`equilibrium`] that stops early, with the shape so far, once `cancel`
+/// is set.
+pub fn equilibrium_until(
+    spec: &ClothSpec,
+    params: &Params,
+    opts: &EquilibriumOptions,
+    cancel: &Arc<AtomicBool>,
+) -> Result<(EquilibriumReport, String), SpecError> {
     let started = Instant::now();
-    let eq = solve(params, opts)?;
+    let eq = solve_until(params, opts, cancel)?;
     let wall_time = started.elapsed().as_secs_f64();
     // The observables of the shape, as a run would record them.
     let mut sim = Simulation::new(params.clone(), 1);
@@ -67,6 +83,7 @@ pub fn equilibrium(
     let report = EquilibriumReport {
         spec: spec.clone(),
         converged: eq.converged,
+        cancelled: eq.cancelled,
         iterations: eq.iterations,
         cg_iterations: eq.cg_iterations,
         residual: eq.residual,

@@ -11,6 +11,7 @@ mod study;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 
@@ -183,7 +184,11 @@ pub(crate) fn block_on(job: impl Future<Output = anyhow::Result<()>>) -> ExitCod
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(job) {
+    let result = runtime.block_on(job);
+    // Blocking tasks still running (each has been told to stop) do not hold
+    // the exit up.
+    runtime.shutdown_timeout(Duration::from_millis(500));
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -53,6 +53,23 @@ pub struct ServeArgs {
     /// Worker threads of each study (0: all cores).
     #[arg(long, env = "TELAR_STUDY_THREADS", default_value_t = Limits::default().study_threads)]
     pub study_threads: usize,
+    /// Equilibrium solves running at once (POST /api/v1/equilibrium beyond
+    /// it: 429).
+    #[arg(long, env = "TELAR_MAX_EQUILIBRIUM_SOLVES", default_value_t = Limits::default().max_equilibrium_solves, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1024))]
+    pub max_equilibrium_solves: usize,
+    /// Seconds an equilibrium solve may run; then it stops and answers with
+    /// the shape so far (`"stopped": "time_limit"`).
+    #[arg(long, env = "TELAR_EQUILIBRIUM_TIMEOUT", default_value_t = Limits::default().equilibrium_timeout.as_secs(), value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    pub equilibrium_timeout: u64,
+    /// Seconds a connection has to send a request's headers, from when it
+    /// opens or from its previous response (so idle keep-alive connections
+    /// close after it too).
+    #[arg(long, env = "TELAR_HEADER_TIMEOUT", default_value_t = Limits::default().header_timeout.as_secs(), value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub header_timeout: u64,
+    /// Open connections at once, WebSocket streams included; beyond it a
+    /// new connection is answered 503 and closed.
+    #[arg(long, env = "TELAR_MAX_CONNECTIONS", default_value_t = Limits::default().max_connections, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
+    pub max_connections: usize,
     /// Extra origins allowed to open WebSocket streams (comma-separated
     /// `scheme://host[:port]`, or `*`); the server's own origin and clients
     /// without an Origin header are always allowed.
@@ -90,6 +107,10 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             max_studies_kept: a.max_studies_kept,
             max_study_runs: a.max_study_runs,
             study_threads: a.study_threads,
+            max_equilibrium_solves: a.max_equilibrium_solves,
+            equilibrium_timeout: Duration::from_secs(a.equilibrium_timeout),
+            header_timeout: Duration::from_secs(a.header_timeout),
+            max_connections: a.max_connections,
             ..Limits::default()
         },
         allowed_origins: a.allow_origin,

@@ -3,10 +3,13 @@
 //! session workers through `session`.
 
 mod assets;
+mod equilibrium;
 mod error;
 mod json;
+pub mod listen;
 pub mod replica;
 mod routes;
+pub mod solves;
 pub mod studies;
 mod ws;
 
@@ -48,6 +51,10 @@ pub struct AppState {
     pub replica: Arc<ReplicaConfig>,
     /// The peers' names and URLs (for requests that belong elsewhere).
     pub peers: Arc<replica::Peers>,
+    /// Equilibrium solves running.
+    pub solves: Arc<solves::Solves>,
+    /// Open and refused connections.
+    pub connections: Arc<listen::ConnectionStats>,
     /// Turns true when the server begins to shut down.
     pub shutdown: watch::Receiver<bool>,
 }
@@ -71,6 +78,8 @@ impl AppState {
             allowed_origins: Arc::new(config.allowed_origins.clone()),
             replica: Arc::new(config.replica.clone()),
             peers: Arc::new(replica::Peers::default()),
+            solves: Arc::new(solves::Solves::new(config.limits.max_equilibrium_solves)),
+            connections: Arc::new(listen::ConnectionStats::default()),
             shutdown: rx,
         };
         (state, tx)
@@ -111,9 +120,16 @@ async fn reap_idle(state: AppState) {
     }
 }
 
+/// How long shutdown waits for workers, studies and solves to stop, and
+/// then for connections to finish the request they are on: together well
+/// inside the 5 s a container runtime grants before SIGKILL.
+const STOP_WAIT: Duration = Duration::from_secs(3);
+const DRAIN_WAIT: Duration = Duration::from_secs(1);
+
 /// Serve until SIGINT or SIGTERM, then shut down in order: stop accepting,
-/// tell WebSocket clients (close 1001), stop the workers (recordings end
-/// whole, marked interrupted) and cancel running studies, return.
+/// tell WebSocket clients (close 1001), stop equilibrium solves, the
+/// workers (recordings end whole, marked interrupted) and running studies,
+/// let connections finish the request they are on, return.
 pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let local = listener.local_addr()?;
@@ -121,30 +137,37 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     tracing::info!(addr = %local, data_dir = %config.data_dir.display(), "telar serving");
     eprintln!("telar: listening on http://{local}");
     let reaper = tokio::spawn(reap_idle(state.clone()));
+    let limits = listen::ConnectionLimits {
+        header_timeout: config.limits.header_timeout,
+        max_connections: config.limits.max_connections,
+    };
     let registry = Arc::clone(&state.registry);
     let studies = Arc::clone(&state.studies);
-    let router = app(state);
-    let signal = async move {
-        shutdown_signal().await;
-        tracing::info!("shutting down");
-        registry.begin_shutdown();
-        studies.begin_shutdown();
-        let _ = shutdown_tx.send(true);
-        // Let WebSocket tasks send their close frames.
-        tokio::time::sleep(Duration::from_millis(100)).await;
-        let r = Arc::clone(&registry);
-        let _ = tokio::task::spawn_blocking(move || {
-            studies.cancel_all();
-            r.stop_all();
-        })
-        .await;
-    };
-    axum::serve(
+    let solves = Arc::clone(&state.solves);
+    let accepting = tokio::spawn(listen::serve_connections(
         listener,
-        router.into_make_service_with_connect_info::<SocketAddr>(),
-    )
-    .with_graceful_shutdown(signal)
-    .await?;
+        app(state.clone()),
+        limits,
+        Arc::clone(&state.connections),
+        state.shutdown.clone(),
+        STOP_WAIT + DRAIN_WAIT,
+    ));
+    shutdown_signal().await;
+    tracing::info!("shutting down");
+    registry.begin_shutdown();
+    studies.begin_shutdown();
+    solves.shut_down();
+    let _ = shutdown_tx.send(true);
+    // Let WebSocket tasks send their close frames.
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let stopping = tokio::task::spawn_blocking(move || {
+        studies.cancel_all();
+        registry.stop_all();
+    });
+    if tokio::time::timeout(STOP_WAIT, stopping).await.is_err() {
+        tracing::warn!("workers still running at exit");
+    }
+    let _ = tokio::time::timeout(DRAIN_WAIT, accepting).await;
     reaper.abort();
     tracing::info!("stopped");
     Ok(())

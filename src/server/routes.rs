@@ -17,7 +17,7 @@ use serde_json::{Value, json};
 
 use super::json::ApiJson;
 use super::replica::ReplicaView;
-use super::{ApiError, AppState, studies, ws};
+use super::{ApiError, AppState, equilibrium, studies, ws};
 use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
 
 /// Every route: method, path, handler. The router is built from this table.
@@ -52,7 +52,11 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
         ("get", "/api/v1/sessions/{id}/frame", get(frame)),
         ("get", "/api/v1/sessions/{id}/files/{name}", get(file)),
         ("get", "/api/v1/sessions/{id}/stream", get(ws::stream)),
-        ("post", "/api/v1/equilibrium", post(equilibrium)),
+        (
+            "post",
+            "/api/v1/equilibrium",
+            post(equilibrium::equilibrium),
+        ),
         ("get", "/api/v1/studies", get(studies::list)),
         ("post", "/api/v1/studies", post(studies::create)),
         ("get", "/api/v1/studies/{id}", get(studies::get_one)),
@@ -231,6 +235,24 @@ async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
             "Sessions created.",
             "counter",
             c.sessions_created.load(Ordering::Relaxed),
+        ),
+        (
+            "telar_equilibrium_solves",
+            "Equilibrium solves running.",
+            "gauge",
+            state.solves.running() as u64,
+        ),
+        (
+            "telar_connections",
+            "Open connections, WebSocket streams included.",
+            "gauge",
+            state.connections.open.load(Ordering::Relaxed) as u64,
+        ),
+        (
+            "telar_connections_refused_total",
+            "Connections turned away at --max-connections.",
+            "counter",
+            state.connections.refused.load(Ordering::Relaxed),
         ),
     ] {
         let _ = writeln!(
@@ -495,62 +517,4 @@ async fn file(
         bytes,
     )
         .into_response())
-}
-
-/// The body of `POST /api/v1/equilibrium`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct EquilibriumBody {
-    spec: crate::cloth::ClothSpec,
-    #[serde(default)]
-    tolerance: Option<f64>,
-    #[serde(default = "default_equilibrium_iterations")]
-    max_iterations: u32,
-}
-
-fn default_equilibrium_iterations() -> u32 {
-    crate::cloth::equilibrium::DEFAULT_MAX_ITERATIONS
-}
-
-/// The rest shape of a spec: the report of `equilibrium.json` and the
-/// shape as one extended XYZ frame (`xyz`).
-async fn equilibrium(
-    State(state): State<AppState>,
-    ApiJson(b): ApiJson<EquilibriumBody>,
-) -> Result<Json<Value>, ApiError> {
-    let params = crate::cloth::Params::from_spec(&b.spec)
-        .map_err(|e| ApiError::invalid_spec(&e, "spec."))?;
-    let limit = state.registry.limits.max_particles_per_session;
-    if params.particles() > limit {
-        return Err(ApiError::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "invalid_value",
-            format!(
-                "spec.grid: {} x {} = {} particles is more than this server's limit of {limit}",
-                params.nx,
-                params.ny,
-                params.particles()
-            ),
-        )
-        .with_field("spec.grid"));
-    }
-    let opts = crate::cloth::equilibrium::EquilibriumOptions {
-        tolerance: b.tolerance,
-        max_iterations: b.max_iterations,
-    };
-    let spec = b.spec;
-    let (report, xyz) = blocking(move || crate::equilibrium::equilibrium(&spec, &params, &opts))
-        .await?
-        .map_err(|e| {
-            // Options are fields of the body, the rest of the spec.
-            let prefix = match e.first().field.as_str() {
-                "tolerance" | "max_iterations" => "",
-                _ => "spec.",
-            };
-            ApiError::invalid_spec(&e, prefix)
-        })?;
-    let mut v = serde_json::to_value(report)
-        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string()))?;
-    v["xyz"] = Value::String(xyz);
-    Ok(Json(v))
 }

@@ -55,6 +55,18 @@ pub struct Limits {
     pub max_study_runs: usize,
     /// Worker threads of each study, one run each; 0 means all cores.
     pub study_threads: usize,
+    /// Equilibrium solves running at once (past it: 429).
+    pub max_equilibrium_solves: usize,
+    /// An equilibrium solve is stopped after this long and answered with
+    /// the shape so far.
+    pub equilibrium_timeout: Duration,
+    /// A connection must send a request's headers within this long of
+    /// opening or of its previous response (so this also closes idle
+    /// keep-alive connections).
+    pub header_timeout: Duration,
+    /// Open connections, WebSocket streams included (past it new ones are
+    /// answered 503 and closed).
+    pub max_connections: usize,
 }
 
 impl Default for Limits {
@@ -72,6 +84,10 @@ impl Default for Limits {
             max_studies_kept: 32,
             max_study_runs: 2000,
             study_threads: 0,
+            max_equilibrium_solves: 2,
+            equilibrium_timeout: Duration::from_secs(60),
+            header_timeout: Duration::from_secs(10),
+            max_connections: 1024,
         }
     }
 }

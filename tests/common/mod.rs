@@ -230,3 +230,57 @@ pub async fn get_json(client: &reqwest::Client, url: String) -> serde_json::Valu
     let r = client.get(url).send().await.expect("get");
     r.json().await.expect("json")
 }
+
+/// CPU seconds the process `pid` has used (user + system).
+pub fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("stat");
+    // Fields after the command name, which is in parentheses.
+    let rest = &stat[stat.rfind(')').expect("comm") + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f[11].parse::<f64>().expect("utime") + f[12].parse::<f64>().expect("stime");
+    ticks / 100.0
+}
+
+/// CPU seconds the process uses per wall second over `window`.
+pub fn cpu_load(pid: u32, window: std::time::Duration) -> f64 {
+    let (c0, t0) = (cpu_seconds(pid), std::time::Instant::now());
+    std::thread::sleep(window);
+    (cpu_seconds(pid) - c0) / t0.elapsed().as_secs_f64()
+}
+
+/// Wait (up to 20 s) until the gauge `name` in `/metrics` reads `value`.
+pub async fn wait_for_metric(client: &reqwest::Client, base: &str, name: &str, value: u64) {
+    let start = std::time::Instant::now();
+    loop {
+        let text = client
+            .get(format!("{base}/metrics"))
+            .send()
+            .await
+            .expect("metrics")
+            .text()
+            .await
+            .expect("text");
+        let now = text
+            .lines()
+            .find_map(|l| l.strip_prefix(name)?.strip_prefix(' ')?.parse::<u64>().ok());
+        if now == Some(value) {
+            return;
+        }
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(20),
+            "{name} reaches {value}: {now:?}"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+}
+
+/// Kills a spawned server when dropped (a test that fails before the
+/// server exits leaves no process behind).
+pub struct Guard(pub std::process::Child);
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
