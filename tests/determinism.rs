@@ -92,3 +92,43 @@ fn two_runs_of_a_spec_write_byte_identical_files_whatever_the_threads() {
         }
     }
 }
+
+/// Stepping in slices (as session workers and studies do, to look at their
+/// commands every few milliseconds) gives the bits of one `advance`, for
+/// every integrator, whatever the slice length.
+#[test]
+fn slices_of_any_length_give_the_bits_of_one_advance() {
+    use std::time::Duration;
+    use telar::cloth::Slicer;
+    use telar::cloth::slice::advance_while;
+    for method in Method::ALL {
+        let mut s = blank(12, 10, Orientation::Vertical);
+        s.springs.stiffness = 2000.0;
+        s.gravity = [0.0, -9.8, 0.0];
+        s.damping = 0.2;
+        s.pins.preset = PinPreset::TopCorners;
+        s.wind.viscosity = 0.5;
+        s.wind.velocity = [0.0, 0.0, 2.0];
+        s.wind.gusts = Some(GustSpec {
+            every_steps: 3,
+            step: [0.1, 0.1, 0.1],
+            max: [3.0, 1.0, 3.0],
+        });
+        let spec = with_method(s, method, 1e-4);
+        let mut whole = sim(&spec, 1);
+        whole.advance(700).expect("advance");
+        for target in [Duration::from_nanos(1), Duration::from_micros(50)] {
+            let mut sliced = sim(&spec, 1);
+            let mut slicer = Slicer::new(target);
+            let mut calls = 0;
+            let done = advance_while(&mut sliced, 700, &mut slicer, || {
+                calls += 1;
+                true
+            })
+            .expect("sliced");
+            assert_eq!(done, 700);
+            assert!(calls > 1, "{method:?}: really sliced ({calls} slices)");
+            assert_eq!(bits(&sliced), bits(&whole), "{method:?}, target {target:?}");
+        }
+    }
+}

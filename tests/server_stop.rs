@@ -181,3 +181,83 @@ fn long_solve() -> Value {
         "max_iterations": 100000
     })
 }
+
+/// A batch recording paused and resumed over and over, mostly inside its
+/// 50 000-step record chunks, records the same bytes as one left alone.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn pausing_inside_record_chunks_leaves_the_recording_unchanged() {
+    let data = tempfile::tempdir().expect("tempdir");
+    let (child, base) = common::spawn_server_with(data.path(), &[]);
+    let _child = common::Guard(child);
+    let client = reqwest::Client::new();
+    let sessions = format!("{base}/api/v1/sessions");
+    let body = json!({
+        "mode": "batch",
+        "record": true,
+        "spec": {
+            "version": 1,
+            "grid": { "nx": 6, "ny": 6 },
+            "springs": { "stiffness": 1000 },
+            "damping": 0.3,
+            "pins": { "preset": "top_corners" },
+            "wind": { "velocity": [0, 0, 2], "viscosity": 0.5,
+                      "gusts": { "every_steps": 7, "step": [0.1, 0.1, 0.1], "max": [2, 1, 2] } },
+            "integrator": { "dt": 1e-5 },
+            "run": { "duration": 3.0, "record_interval": 0.5 }
+        }
+    });
+    let mut ids = Vec::new();
+    let mut pauses = 0;
+    for interrupt in [false, true] {
+        let (status, v, _) = timed(client.post(&sessions).json(&body)).await;
+        assert_eq!(status, 201, "{v}");
+        let id = v["id"].as_str().expect("id").to_string();
+        let start = Instant::now();
+        loop {
+            let info: Value = common::get_json(&client, format!("{sessions}/{id}")).await;
+            if info["status"] == "finished" {
+                break;
+            }
+            assert!(start.elapsed() < Duration::from_secs(60), "{info}");
+            if interrupt && info["status"] == "running" {
+                let (status, v, _) = timed(ctl(&client, &base, &id, "pause")).await;
+                if status == 200 {
+                    pauses += 1;
+                    tokio::time::sleep(Duration::from_millis(5)).await;
+                    let (status, v, _) = timed(ctl(&client, &base, &id, "resume")).await;
+                    assert!(status == 200 || status == 409, "{v}");
+                } else {
+                    assert_eq!(status, 409, "only an ended session refuses: {v}");
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        ids.push(id);
+    }
+    assert!(pauses >= 3, "paused {pauses} times");
+    for name in ["trajectory.xyz", "series.csv"] {
+        let read = |id: &str| {
+            std::fs::read(data.path().join("sessions").join(id).join(name)).expect("a file")
+        };
+        let (alone, paused) = (read(&ids[0]), read(&ids[1]));
+        assert!(!alone.is_empty());
+        if alone != paused {
+            let (a, p) = (
+                String::from_utf8_lossy(&alone),
+                String::from_utf8_lossy(&paused),
+            );
+            let first = a.lines().zip(p.lines()).position(|(x, y)| x != y);
+            let line = |t: &str| {
+                first
+                    .and_then(|i| t.lines().nth(i))
+                    .unwrap_or("")
+                    .to_string()
+            };
+            panic!(
+                "{name} differs after {pauses} pauses, first at line {first:?}:\n{}\n{}",
+                line(&a),
+                line(&p)
+            );
+        }
+    }
+}

@@ -274,7 +274,9 @@ impl Worker {
             while let Ok(c) = self.commands.try_recv() {
                 self.apply(c);
             }
-            if self.status != Status::Running || self.resets != resets {
+            // A reset drops the chunk; a pause keeps what is left of it for
+            // the resume, but a chunk just finished is published now.
+            if self.resets != resets || (self.status != Status::Running && left > 0) {
                 return Sliced::Interrupted;
             }
         }
