@@ -72,7 +72,17 @@ pub struct ServeArgs {
     /// session that lives elsewhere.
     #[arg(long, env = "TELAR_PEERS", value_delimiter = ',')]
     pub peers: Vec<String>,
+    /// Seconds a WebSocket client's socket may take to accept a message
+    /// (and to answer a ping) before the client is closed with 1008.
+    #[arg(long, env = "TELAR_WS_SEND_TIMEOUT", default_value_t = Limits::default().ws_send_timeout.as_secs(), value_parser = clap::value_parser!(u64).range(1..=MAX_WS_SECONDS))]
+    pub ws_send_timeout: u64,
+    /// Seconds between the server's pings to each WebSocket client.
+    #[arg(long, env = "TELAR_WS_PING_INTERVAL", default_value_t = Limits::default().ws_ping_interval.as_secs(), value_parser = clap::value_parser!(u64).range(1..=MAX_WS_SECONDS))]
+    pub ws_ping_interval: u64,
 }
+
+/// The most `--ws-send-timeout` and `--ws-ping-interval` take: a day.
+const MAX_WS_SECONDS: u64 = 86_400;
 
 pub fn serve(a: ServeArgs) -> ExitCode {
     let config = ServerConfig {
@@ -90,6 +100,8 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             max_studies_kept: a.max_studies_kept,
             max_study_runs: a.max_study_runs,
             study_threads: a.study_threads,
+            ws_send_timeout: Duration::from_secs(a.ws_send_timeout),
+            ws_ping_interval: Duration::from_secs(a.ws_ping_interval),
             ..Limits::default()
         },
         allowed_origins: a.allow_origin,

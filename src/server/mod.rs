@@ -9,6 +9,7 @@ pub mod replica;
 mod routes;
 pub mod studies;
 mod ws;
+mod ws_close;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;

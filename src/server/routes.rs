@@ -232,6 +232,12 @@ async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
             "counter",
             c.sessions_created.load(Ordering::Relaxed),
         ),
+        (
+            "telar_ws_slow_clients_closed_total",
+            "WebSocket clients closed (1008) for taking no message, or answering no ping, within --ws-send-timeout.",
+            "counter",
+            c.ws_slow_clients_closed.load(Ordering::Relaxed),
+        ),
     ] {
         let _ = writeln!(
             out,

@@ -8,25 +8,21 @@ use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgr
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use bytes::Bytes;
+use futures_util::stream::{SplitSink, SplitStream};
 use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use tokio::sync::broadcast::error::RecvError;
+use tokio::sync::watch;
 
 use super::json::parse_body;
-use super::{ApiError, AppState};
+use super::{ApiError, AppState, ws_close};
 use crate::io::frame_codec;
 use crate::session::{Control, Frame, Session};
 
 /// Version of the stream protocol (hello, messages, binary frame).
 pub const PROTOCOL: u32 = 1;
-
-/// Close code when the server shuts down ("going away").
-const CLOSE_GOING_AWAY: u16 = 1001;
-/// Close code when the session has ended or was deleted.
-const CLOSE_NORMAL: u16 = 1000;
-/// Close code for a client message over the size limit.
-const CLOSE_TOO_BIG: u16 = 1009;
 
 /// What a client may subscribe to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -245,52 +241,161 @@ fn hello(session: &Session) -> Value {
     })
 }
 
+/// Why the stream of one client ended.
+#[derive(Debug)]
+enum Stop {
+    /// The connection is gone, or the client closed it: nothing more to send.
+    Gone,
+    /// Send this close frame, then end.
+    Close(CloseFrame),
+    /// The client did not keep up (a message not taken, or a ping not
+    /// answered, within the send timeout): counted, then closed (1008).
+    Slow(String),
+}
+
+/// The sending half, each message taken within the send timeout.
+struct Outbox {
+    tx: SplitSink<WebSocket, Message>,
+    timeout: Duration,
+}
+
+impl Outbox {
+    async fn send(&mut self, msg: Message) -> Result<(), Stop> {
+        match tokio::time::timeout(self.timeout, self.tx.send(msg)).await {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(_)) => Err(Stop::Gone),
+            Err(_) => Err(Stop::Slow(format!(
+                "the client took no message for {} s",
+                self.timeout.as_secs_f64()
+            ))),
+        }
+    }
+
+    /// Send what the WebSocket layer has queued (the reply to a close).
+    async fn flush(&mut self) {
+        let _ = tokio::time::timeout(self.timeout, self.tx.flush()).await;
+    }
+
+    /// Send a close frame, waiting at most `wait` for the socket to take it.
+    async fn close(&mut self, frame: CloseFrame, wait: Duration) {
+        let _ = tokio::time::timeout(wait, self.tx.send(Message::Close(Some(frame)))).await;
+    }
+}
+
+/// Sleep until `at`, or for ever when there is no `at`.
+async fn sleep_until(at: Option<tokio::time::Instant>) {
+    match at {
+        Some(at) => tokio::time::sleep_until(at).await,
+        None => std::future::pending().await,
+    }
+}
+
 async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
-    state
-        .registry
-        .counters
-        .ws_clients
-        .fetch_add(1, Ordering::AcqRel);
+    let counters = &state.registry.counters;
+    counters.ws_clients.fetch_add(1, Ordering::AcqRel);
     let _guard = ClientGuard {
         session: Arc::clone(&session),
         state: state.clone(),
     };
-    let (mut tx, mut rx) = socket.split();
+    let limits = &state.registry.limits;
+    let (tx, mut rx) = socket.split();
+    let mut out = Outbox {
+        tx,
+        timeout: limits.ws_send_timeout,
+    };
     let mut frames = session.subscribe_frames();
+    // The latest frame this client has seen (sent or skipped by its
+    // subscription), for counting the frames it never saw.
+    let mut last_seq = None::<u64>;
+    let stop = run(
+        &mut out,
+        &mut rx,
+        &session,
+        &state,
+        &mut frames,
+        &mut last_seq,
+    )
+    .await;
+    match stop {
+        Stop::Gone => {}
+        Stop::Close(frame) => out.close(frame, limits.ws_send_timeout).await,
+        Stop::Slow(reason) => {
+            // The frames published since the last one this client saw were
+            // skipped for it, as a slow client's are.
+            let latest = frames.borrow().as_ref().map(|f| f.seq);
+            if let (Some(prev), Some(latest)) = (last_seq, latest)
+                && latest > prev
+            {
+                counters
+                    .frames_dropped
+                    .fetch_add(latest - prev, Ordering::Relaxed);
+            }
+            counters
+                .ws_slow_clients_closed
+                .fetch_add(1, Ordering::Relaxed);
+            tracing::info!(session = %session.id, %reason, "closing a slow WebSocket client");
+            // Its socket takes nothing: the close frame goes out only if it
+            // starts reading at once.
+            let wait = limits.ws_send_timeout.min(Duration::from_secs(1));
+            out.close(ws_close::frame(ws_close::POLICY, reason), wait)
+                .await;
+        }
+    }
+}
+
+/// Stream the session to one client until something ends it.
+async fn run(
+    out: &mut Outbox,
+    rx: &mut SplitStream<WebSocket>,
+    session: &Session,
+    state: &AppState,
+    frames: &mut watch::Receiver<Option<Arc<Frame>>>,
+    last_seq: &mut Option<u64>,
+) -> Stop {
+    let limits = &state.registry.limits;
+    let counters = &state.registry.counters;
     let mut events = session.subscribe_events();
     let mut shutdown = state.shutdown.clone();
     let mut sub = Subscription::default();
-    if tx.send(text(&hello(&session))).await.is_err() {
-        return;
+    if let Err(stop) = out.send(text(&hello(session))).await {
+        return stop;
     }
     // The current frame, if any, right away.
     frames.mark_changed();
-    let (mut last_seq, mut last_sent) = (None::<u64>, Instant::now() - Duration::from_secs(1));
-    let counters = &state.registry.counters;
+    let mut last_sent = Instant::now() - Duration::from_secs(1);
+    let period = limits.ws_ping_interval;
+    let mut ping = tokio::time::interval_at(tokio::time::Instant::now() + period, period);
+    ping.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    // The ping awaiting its pong: its payload and when the pong is due.
+    let mut pending_ping: Option<(Bytes, tokio::time::Instant)> = None;
+    let mut pings = 0u64;
     loop {
-        tokio::select! {
+        let pong_due = pending_ping.as_ref().map(|p| p.1);
+        let sent = tokio::select! {
             changed = frames.changed() => {
                 if changed.is_err() {
                     // The worker ended and is gone.
                     let live = session.live();
-                    let _ = tx.send(text(&json!({"type": "status", "status": live.status, "step": live.step, "reason": live.reason}))).await;
-                    let _ = tx.send(Message::Close(Some(CloseFrame { code: CLOSE_NORMAL, reason: "session ended".into() }))).await;
-                    return;
+                    let status = json!({"type": "status", "status": live.status, "step": live.step, "reason": live.reason});
+                    if let Err(stop) = out.send(text(&status)).await {
+                        return stop;
+                    }
+                    return Stop::Close(ws_close::frame(ws_close::NORMAL, "session ended"));
                 }
                 let Some(frame) = frames.borrow_and_update().clone() else { continue };
-                if let Some(prev) = last_seq && frame.seq > prev + 1 {
+                if let Some(prev) = *last_seq && frame.seq > prev + 1 {
                     counters.frames_dropped.fetch_add(frame.seq - prev - 1, Ordering::Relaxed);
                 }
+                *last_seq = Some(frame.seq);
                 if frame.seq % sub.every != 0 || last_sent.elapsed() < sub.min_interval {
-                    last_seq = Some(frame.seq);
                     continue;
                 }
-                last_seq = Some(frame.seq);
                 last_sent = Instant::now();
-                if send_frame(&mut tx, &frame, &sub).await.is_err() {
-                    return;
+                let sent = send_frame(out, &frame, &sub).await;
+                if sent.is_ok() {
+                    counters.frames_sent.fetch_add(1, Ordering::Relaxed);
                 }
-                counters.frames_sent.fetch_add(1, Ordering::Relaxed);
+                sent
             }
             event = events.recv() => {
                 let msg = match event {
@@ -298,13 +403,18 @@ async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
                     Err(RecvError::Lagged(n)) => json!({"type": "error", "code": "lagged", "message": format!("skipped {n} events")}),
                     Err(RecvError::Closed) => continue,
                 };
-                if tx.send(text(&msg)).await.is_err() {
-                    return;
-                }
+                out.send(text(&msg)).await
             }
             incoming = rx.next() => {
-                let Some(Ok(msg)) = incoming else { return };
-                let limit = state.registry.limits.max_ws_message_bytes;
+                let msg = match incoming {
+                    Some(Ok(msg)) => msg,
+                    Some(Err(e)) => {
+                        return ws_close::for_read_error(e, limits.max_ws_message_bytes)
+                            .map_or(Stop::Gone, Stop::Close);
+                    }
+                    None => return Stop::Gone,
+                };
+                let limit = limits.max_ws_message_bytes;
                 let size = match &msg {
                     Message::Text(t) => t.len(),
                     Message::Binary(b) => b.len(),
@@ -312,31 +422,57 @@ async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
                 };
                 if size > limit {
                     let reason = format!("message of {size} bytes is over the limit of {limit}");
-                    let _ = tx.send(Message::Close(Some(CloseFrame { code: CLOSE_TOO_BIG, reason: reason.into() }))).await;
-                    return;
+                    return Stop::Close(ws_close::frame(ws_close::TOO_BIG, reason));
                 }
                 let reply = match msg {
-                    Message::Text(t) => handle_text(&session, &mut sub, t.as_str()).await,
+                    Message::Text(t) => handle_text(session, &mut sub, t.as_str()).await,
                     Message::Binary(_) => Some(error_message(&ApiError::new(StatusCode::BAD_REQUEST, "binary_not_accepted", "send JSON text messages"), None)),
-                    Message::Close(_) => return,
-                    Message::Ping(_) | Message::Pong(_) => None,
+                    Message::Close(_) => {
+                        // The WebSocket layer has queued the reply (an echo,
+                        // or 1002 for a close code that may not be sent).
+                        out.flush().await;
+                        return Stop::Gone;
+                    }
+                    Message::Pong(payload) => {
+                        if pending_ping.as_ref().is_some_and(|p| p.0 == payload) {
+                            pending_ping = None;
+                        }
+                        None
+                    }
+                    Message::Ping(_) => None,
                 };
-                if let Some(r) = reply && tx.send(r).await.is_err() {
-                    return;
+                match reply {
+                    Some(r) => out.send(r).await,
+                    None => Ok(()),
                 }
             }
-            _ = shutdown.changed() => {
-                let _ = tx.send(Message::Close(Some(CloseFrame { code: CLOSE_GOING_AWAY, reason: "server shutting down".into() }))).await;
-                return;
+            _ = ping.tick() => {
+                if pending_ping.is_some() {
+                    continue;
+                }
+                pings += 1;
+                let payload = Bytes::copy_from_slice(&pings.to_be_bytes());
+                let sent = out.send(Message::Ping(payload.clone())).await;
+                pending_ping = Some((payload, tokio::time::Instant::now() + limits.ws_send_timeout));
+                sent
             }
+            _ = sleep_until(pong_due) => {
+                return Stop::Slow(format!(
+                    "no pong within {} s of a ping",
+                    limits.ws_send_timeout.as_secs_f64()
+                ));
+            }
+            _ = shutdown.changed() => {
+                return Stop::Close(ws_close::frame(ws_close::GOING_AWAY, "server shutting down"));
+            }
+        };
+        if let Err(stop) = sent {
+            return stop;
         }
     }
 }
 
-async fn send_frame<S>(tx: &mut S, frame: &Frame, sub: &Subscription) -> Result<(), axum::Error>
-where
-    S: SinkExt<Message, Error = axum::Error> + Unpin,
-{
+async fn send_frame(out: &mut Outbox, frame: &Frame, sub: &Subscription) -> Result<(), Stop> {
     let mut fields = 0;
     if sub.positions {
         fields |= frame_codec::POSITIONS;
@@ -352,12 +488,12 @@ where
             &frame.strain_energy,
             fields,
         );
-        tx.send(Message::Binary(bytes.into())).await?;
+        out.send(Message::Binary(bytes.into())).await?;
     }
     if sub.observables {
         let mut v = serde_json::to_value(frame.observables).unwrap_or(Value::Null);
         v["type"] = json!("observables");
-        tx.send(text(&v)).await?;
+        out.send(text(&v)).await?;
     }
     Ok(())
 }

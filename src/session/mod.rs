@@ -55,6 +55,11 @@ pub struct Limits {
     pub max_study_runs: usize,
     /// Worker threads of each study, one run each; 0 means all cores.
     pub study_threads: usize,
+    /// A WebSocket client whose socket takes no message for this long, or
+    /// that answers no ping within it, is closed (1008).
+    pub ws_send_timeout: Duration,
+    /// How often the server pings each WebSocket client.
+    pub ws_ping_interval: Duration,
 }
 
 impl Default for Limits {
@@ -72,6 +77,8 @@ impl Default for Limits {
             max_studies_kept: 32,
             max_study_runs: 2000,
             study_threads: 0,
+            ws_send_timeout: Duration::from_secs(10),
+            ws_ping_interval: Duration::from_secs(20),
         }
     }
 }
@@ -341,6 +348,9 @@ pub struct Counters {
     pub frames_dropped: AtomicU64,
     pub ws_clients: AtomicUsize,
     pub sessions_created: AtomicU64,
+    /// WebSocket clients closed (1008) for not keeping up: a send not
+    /// taken, or a ping not answered, within the send timeout.
+    pub ws_slow_clients_closed: AtomicU64,
 }
 
 /// All sessions, the limits and the data directory.
