@@ -330,15 +330,15 @@ async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
                     .frames_dropped
                     .fetch_add(latest - prev, Ordering::Relaxed);
             }
-            counters
-                .ws_slow_clients_closed
-                .fetch_add(1, Ordering::Relaxed);
             tracing::info!(session = %session.id, %reason, "closing a slow WebSocket client");
-            // Its socket takes nothing: the close frame goes out only if it
-            // starts reading at once.
+            // Its socket may take nothing more: the close frame gets out
+            // only if the client reads again within a second.
             let wait = limits.ws_send_timeout.min(Duration::from_secs(1));
             out.close(ws_close::frame(ws_close::POLICY, reason), wait)
                 .await;
+            counters
+                .ws_slow_clients_closed
+                .fetch_add(1, Ordering::Relaxed);
         }
     }
 }
