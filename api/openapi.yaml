@@ -93,6 +93,8 @@ info:
     | WebSocket clients of one session | `--max-clients` | `TELAR_MAX_CLIENTS` | 16 |
     | request body, bytes | `--max-body-bytes` | `TELAR_MAX_BODY_BYTES` | 1 048 576 |
     | WebSocket message from a client, bytes | `--max-ws-message-bytes` | `TELAR_MAX_WS_MESSAGE_BYTES` | 65 536 |
+    | time a WebSocket client may take to accept a message or answer a ping (past it: close 1008), s | `--ws-send-timeout` | `TELAR_WS_SEND_TIMEOUT` | 10 |
+    | time between the server's pings to each WebSocket client, s | `--ws-ping-interval` | `TELAR_WS_PING_INTERVAL` | 20 |
     | idle timeout, s | `--idle-timeout` | `TELAR_IDLE_TIMEOUT` | 600 |
     | extra origins for the stream | `--allow-origin` | `TELAR_ALLOW_ORIGINS` | none |
     | studies running at once | `--max-studies-running` | `TELAR_MAX_STUDIES_RUNNING` | 1 |
@@ -265,6 +267,7 @@ paths:
         | `telar_frames_dropped_total` | counter | frames that clients skipped because they were slower than their session |
         | `telar_websocket_clients` | gauge | WebSocket clients connected now |
         | `telar_sessions_created_total` | counter | sessions created since the server started |
+        | `telar_ws_slow_clients_closed_total` | counter | WebSocket clients closed (1008) for taking no message, or answering no ping, within `--ws-send-timeout` |
       responses:
         '200':
           description: The metrics.
@@ -295,6 +298,9 @@ paths:
                 # HELP telar_sessions_created_total Sessions created.
                 # TYPE telar_sessions_created_total counter
                 telar_sessions_created_total 1
+                # HELP telar_ws_slow_clients_closed_total WebSocket clients closed (1008) for taking no message, or answering no ping, within --ws-send-timeout.
+                # TYPE telar_ws_slow_clients_closed_total counter
+                telar_ws_slow_clients_closed_total 0
 
   /api/v1/sessions:
     get:
