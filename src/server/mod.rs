@@ -12,6 +12,7 @@ mod routes;
 pub mod solves;
 pub mod studies;
 mod ws;
+mod ws_close;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;

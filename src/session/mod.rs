@@ -67,6 +67,11 @@ pub struct Limits {
     /// Open connections, WebSocket streams included (past it new ones are
     /// answered 503 and closed).
     pub max_connections: usize,
+    /// A WebSocket client whose socket takes no message for this long, or
+    /// that answers no ping within it, is closed (1008).
+    pub ws_send_timeout: Duration,
+    /// How often the server pings each WebSocket client.
+    pub ws_ping_interval: Duration,
 }
 
 impl Default for Limits {
@@ -88,6 +93,8 @@ impl Default for Limits {
             equilibrium_timeout: Duration::from_secs(60),
             header_timeout: Duration::from_secs(10),
             max_connections: 1024,
+            ws_send_timeout: Duration::from_secs(10),
+            ws_ping_interval: Duration::from_secs(20),
         }
     }
 }
@@ -357,6 +364,9 @@ pub struct Counters {
     pub frames_dropped: AtomicU64,
     pub ws_clients: AtomicUsize,
     pub sessions_created: AtomicU64,
+    /// WebSocket clients closed (1008) for not keeping up: a send not
+    /// taken, or a ping not answered, within the send timeout.
+    pub ws_slow_clients_closed: AtomicU64,
 }
 
 /// All sessions, the limits and the data directory.
