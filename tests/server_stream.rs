@@ -27,6 +27,7 @@ async fn start() -> Server {
         data_dir: data.path().to_path_buf(),
         limits: Limits::default(),
         allowed_origins: Vec::new(),
+        allowed_hosts: Vec::new(),
         replica: Default::default(),
     };
     let (state, _shutdown) = AppState::new(&config);

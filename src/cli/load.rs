@@ -117,6 +117,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
             ..Limits::default()
         },
         allowed_origins: Vec::new(),
+        allowed_hosts: Vec::new(),
         replica: Default::default(),
     };
     let (state, _shutdown) = AppState::new(&config);

@@ -53,11 +53,18 @@ pub struct ServeArgs {
     /// Worker threads of each study (0: all cores).
     #[arg(long, env = "TELAR_STUDY_THREADS", default_value_t = Limits::default().study_threads)]
     pub study_threads: usize,
-    /// Extra origins allowed to open WebSocket streams (comma-separated
-    /// `scheme://host[:port]`, or `*`); the server's own origin and clients
-    /// without an Origin header are always allowed.
+    /// Extra origins allowed to change state over REST and to open
+    /// WebSocket streams (comma-separated `scheme://host[:port]`, or `*`);
+    /// the server's own origin and clients without an Origin header are
+    /// always allowed.
     #[arg(long, env = "TELAR_ALLOW_ORIGINS", value_delimiter = ',')]
     pub allow_origin: Vec<String>,
+    /// Extra host names this server answers to (comma-separated names or
+    /// IP literals, any port; `*.example.com` for its subdomains; `*` for
+    /// any); loopback, the bound address (any IP when bound to 0.0.0.0 or
+    /// ::) and the --advertise-url host always are.
+    #[arg(long, env = "TELAR_ALLOW_HOSTS", value_delimiter = ',')]
+    pub allow_host: Vec<String>,
     /// This replica's name, put into every session and study id
     /// (`NAME.s1`); in Kubernetes, the pod's name. Unset: a server alone.
     #[arg(long, env = "TELAR_REPLICA")]
@@ -93,6 +100,7 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             ..Limits::default()
         },
         allowed_origins: a.allow_origin,
+        allowed_hosts: a.allow_host,
         replica: ReplicaConfig {
             name: a.replica,
             advertise_url: a.advertise_url.map(|u| u.trim_end_matches('/').to_string()),

@@ -535,6 +535,12 @@ pub fn parse_json_allowing<T: serde::de::DeserializeOwned>(
                 ),
             ));
         }
+        if let Some(path) = null_in(&value, String::new()) {
+            return Err(SpecError::one(
+                path,
+                "must not be null: leave the field out for its default, or give a value",
+            ));
+        }
     }
     let mut de = serde_json::Deserializer::from_str(text);
     let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -592,6 +598,15 @@ pub fn parse_json_allowing<T: serde::de::DeserializeOwned>(
             serde_json::error::Category::Syntax => {
                 format!("is not valid JSON: {what} ({at})")
             }
+            _ if what.starts_with("invalid type: floating point")
+                && what.split(", expected ").nth(1).is_some_and(is_integer_type) =>
+            {
+                let got = what.split('`').nth(1).unwrap_or("a fraction");
+                format!(
+                    "must be an integer, written without a fraction or an exponent (1, not \
+                     1.0 or 1e0); got {got} ({at})"
+                )
+            }
             _ => format!("{what} ({at})"),
         };
         let e = SpecError::one(field, message);
@@ -611,6 +626,15 @@ pub fn parse_json_allowing<T: serde::de::DeserializeOwned>(
     Ok(value)
 }
 
+/// Whether serde's name of an expected type is an integer type (`u32`,
+/// `i64`, ...).
+fn is_integer_type(t: &str) -> bool {
+    let t = t.trim();
+    let digits = t.strip_prefix('u').or_else(|| t.strip_prefix('i'));
+    matches!(t, "usize" | "isize")
+        || digits.is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+}
+
 /// Lists of records a cloth spec holds, wherever the spec sits in a
 /// document (`obstacles`, `spec.obstacles`, `base.obstacles`, ...).
 const SPEC_RECORD_LISTS: [&str; 1] = ["obstacles"];
@@ -619,6 +643,30 @@ const SPEC_RECORD_LISTS: [&str; 1] = ["obstacles"];
 fn is_record_list(path: &str) -> bool {
     let last = path.rsplit('.').next().unwrap_or(path);
     SPEC_RECORD_LISTS.contains(&last)
+}
+
+/// Fields that may be `null` (`null` meaning none): a WebSocket control
+/// message's `id`. No field of a spec or a REST body is nullable.
+const NULLABLE: [&str; 1] = ["id"];
+
+/// The path of the first `null` that is not at one of [`NULLABLE`].
+fn null_in(v: &serde_json::Value, path: String) -> Option<String> {
+    match v {
+        serde_json::Value::Null if !NULLABLE.contains(&path.as_str()) => Some(path),
+        serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            null_in(x, p)
+        }),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(n, x)| null_in(x, format!("{path}[{n}]"))),
+        _ => None,
+    }
 }
 
 /// The first array that holds an object: its path and the object's index.

@@ -4,6 +4,7 @@
 
 mod assets;
 mod error;
+mod guard;
 mod json;
 pub mod replica;
 mod routes;
@@ -34,6 +35,9 @@ pub struct ServerConfig {
     /// Origins allowed on the WebSocket upgrade besides the server's own
     /// (`scheme://host[:port]`, or `*` for any).
     pub allowed_origins: Vec<String>,
+    /// Host names and addresses this server answers to besides loopback,
+    /// the bound address and the advertised host (`*` for any).
+    pub allowed_hosts: Vec<String>,
     /// This replica's name and address, and where its peers are.
     pub replica: ReplicaConfig,
 }
@@ -45,6 +49,8 @@ pub struct AppState {
     /// Studies started over REST.
     pub studies: Arc<StudyRegistry>,
     pub allowed_origins: Arc<Vec<String>>,
+    /// Cross-site protection: which hosts and origins may talk to us.
+    pub guard: Arc<guard::Guard>,
     pub replica: Arc<ReplicaConfig>,
     /// The peers' names and URLs (for requests that belong elsewhere).
     pub peers: Arc<replica::Peers>,
@@ -69,6 +75,12 @@ impl AppState {
                 &config.replica.id_prefix(),
             )),
             allowed_origins: Arc::new(config.allowed_origins.clone()),
+            guard: Arc::new(guard::Guard::new(
+                config.addr,
+                &config.allowed_origins,
+                &config.allowed_hosts,
+                config.replica.advertise_url.as_deref(),
+            )),
             replica: Arc::new(config.replica.clone()),
             peers: Arc::new(replica::Peers::default()),
             shutdown: rx,
@@ -84,6 +96,10 @@ pub fn app(state: AppState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             replica::route_to_owner,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            guard::guard,
         ))
         .layer(DefaultBodyLimit::max(limit))
         .layer(axum::Extension(json::BodyLimit(limit)))

@@ -379,6 +379,14 @@ pub fn plan(spec: StudySpec) -> Result<Plan, SpecError> {
             )),
         }
     }
+    if let Some(r) = spec.random_pins
+        && r.count == 0
+    {
+        errors.push(err(
+            "random_pins.count",
+            "must be at least 1 (the pins drawn on the edge), got 0",
+        ));
+    }
     // Each vary entry's values.
     let mut axes: Vec<(Vary, Vec<Value>)> = Vec::new();
     for (k, v) in spec.vary.iter().enumerate() {

@@ -195,6 +195,7 @@ pub fn serve_on(
         data_dir: data.path().to_path_buf(),
         limits,
         allowed_origins: Vec::new(),
+        allowed_hosts: Vec::new(),
         replica,
     };
     let (state, shutdown) = AppState::new(&config);
