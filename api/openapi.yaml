@@ -43,23 +43,50 @@ info:
     | 307 | `elsewhere` | the id names another replica, which a peer answers to; `Location` is the same path and query there (see **Many replicas**) |
     | 400 | `malformed_json` | the body is not JSON (syntax error, empty, not UTF-8, text after the object) |
     | 400 | `bad_body` | the body could not be read |
-    | 400 | `bad_path` | a path segment is not what it must be (`{i}` or `{j}` not an integer of 0 or more) |
+    | 400 | `bad_path` | a path segment is not what it must be: not UTF-8 once percent-decoded (`%FF`; `field` names the parameter, or `path` off the routes), or `{i}` or `{j}` not an integer of 0 or more |
     | 400 | `not_websocket` | the stream route was asked without a WebSocket upgrade |
-    | 403 | `forbidden_origin` | a browser origin that may not open the stream |
+    | 403 | `forbidden_host` | the `Host` is not one this server answers to (DNS rebinding; see **Cross-site requests**) |
+    | 403 | `forbidden_origin` | a browser origin that may not change state or open the stream (see **Cross-site requests**) |
     | 404 | `not_found` | no such session, study, file or route |
     | 404 | `replica_gone` | the id names another replica that no peer answers to now: it stopped, and its sessions ended with it |
     | 409 | `session_ended` | a control operation sent to a session that has ended |
     | 409 | `not_ready` | `summary.json` asked for before the session has ended, or a study's file while it runs |
     | 413 | `body_too_large` | the body is over the server's limit (1 MiB by default) |
-    | 415 | `unsupported_media_type` | a body sent without `Content-Type: application/json` |
-    | 422 | `invalid_body` | JSON of the wrong shape: unknown field, missing field, wrong type |
+    | 415 | `unsupported_media_type` | a body sent without `Content-Type: application/json`, or a body-less POST, PUT or DELETE with a `Content-Type` other than `application/json` |
+    | 422 | `invalid_body` | JSON of the wrong shape: unknown field, missing field, wrong type, `null` (see **Integers and null**) |
     | 422 | `invalid_spec` | a cloth or study spec that breaks a rule; the message lists every problem, `field` names the first |
     | 422 | `invalid_value` | a value out of its range (`speed`, `fps`, `threads`, `record`, a grid index, a wind or drag value, an unknown built-in study) or over a per-session or per-study limit |
-    | 405 | `method_not_allowed` | a method the path does not take (`PUT /api/v1/sessions`) |
+    | 405 | `method_not_allowed` | a method the path does not take (`PUT /api/v1/sessions`, or an unknown method) |
     | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session, studies running |
     | 429 | `busy` | a session has too many control operations waiting (64) |
     | 503 | `unavailable` | a session did not answer a control operation within 10 s |
     | 503 | `shutting_down` | `/readyz`, or a new session or study, while the server shuts down |
+
+    Every other error the HTTP layer produces is answered in the same
+    JSON shape too, with the code of its status (`bad_request` for a 400
+    of no other code, `internal` for a 5xx).
+
+    **Cross-site requests.** A POST, PUT, PATCH or DELETE, and a
+    WebSocket upgrade, carrying an `Origin` that is neither the server's
+    own (the scheme, host and port of `Host`) nor one of `--allow-origin`
+    is `403 forbidden_origin`; so is one without `Origin` whose
+    `Sec-Fetch-Site` is `cross-site` or `same-site`. Such a request with a
+    body must be `Content-Type: application/json`; one without a body may
+    send no `Content-Type` or `application/json` only (else 415). Every
+    request but `/healthz` and `/readyz` must name in `Host` a name this
+    server answers to: loopback, the bound address (any IP literal when
+    bound to `0.0.0.0` or `::`), the `--advertise-url` host, or one of
+    `--allow-host` (else `403 forbidden_host`). Allowed foreign origins get
+    CORS headers and preflight answers. The whole rule is in
+    `docs/limits.md`.
+
+    **Integers and null.** A field of type `integer` takes a number written
+    without a fraction or exponent: `1.0` and `1e0` are refused (422
+    `invalid_body`), unlike JSON Schema, which counts `1.0` as an integer.
+    No request field is nullable: `null` anywhere in a request body is
+    refused (422 `invalid_body`, `field` the path to the `null`); leave the
+    field out for its default. Minimums (`minimum`) are kept by the server
+    as written here.
 
     **Many replicas.** A session or study lives in the memory of the
     replica that created it. A replica started with `--replica NAME`
@@ -94,7 +121,8 @@ info:
     | request body, bytes | `--max-body-bytes` | `TELAR_MAX_BODY_BYTES` | 1 048 576 |
     | WebSocket message from a client, bytes | `--max-ws-message-bytes` | `TELAR_MAX_WS_MESSAGE_BYTES` | 65 536 |
     | idle timeout, s | `--idle-timeout` | `TELAR_IDLE_TIMEOUT` | 600 |
-    | extra origins for the stream | `--allow-origin` | `TELAR_ALLOW_ORIGINS` | none |
+    | extra origins for state-changing requests and the stream | `--allow-origin` | `TELAR_ALLOW_ORIGINS` | none |
+    | extra host names the server answers to | `--allow-host` | `TELAR_ALLOW_HOSTS` | none |
     | studies running at once | `--max-studies-running` | `TELAR_MAX_STUDIES_RUNNING` | 1 |
     | studies kept (running, or ended and not deleted; past it the oldest ended one is dropped, its folder removed) | `--max-studies-kept` | `TELAR_MAX_STUDIES_KEPT` | 32 |
     | runs in one study | `--max-study-runs` | `TELAR_MAX_STUDY_RUNS` | 2000 |
@@ -1500,6 +1528,8 @@ components:
                 - bad_body
                 - bad_path
                 - not_websocket
+                - bad_request
+                - forbidden_host
                 - forbidden_origin
                 - not_found
                 - method_not_allowed
@@ -1514,6 +1544,7 @@ components:
                 - busy
                 - unavailable
                 - shutting_down
+                - internal
             message:
               type: string
               description: For people; says what is wrong, the rule and the value found. May change between versions.
@@ -1523,8 +1554,8 @@ components:
                 Path of the offending field, when there is one: dotted for
                 objects, `[n]` for array elements (`spec.grid.nx`,
                 `spec.pins.points[2]`, `velocity[0]`), a path parameter's
-                name (`id`, `i`, `j`, `name`), or `body` for the body as a
-                whole.
+                name (`id`, `i`, `j`, `name`; `path` for a path off the
+                routes), or `body` for the body as a whole.
       example:
         error:
           code: invalid_spec

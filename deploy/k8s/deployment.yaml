@@ -54,6 +54,14 @@ spec:
                   fieldPath: status.podIP
             - name: TELAR_ADVERTISE_URL
               value: "http://$(POD_IP):8080"
+            # Host names clients use besides pod IPs (which are always answered):
+            # the Service's names. Add an ingress host here (docs/limits.md).
+            - name: POD_NAMESPACE
+              valueFrom:
+                fieldRef:
+                  fieldPath: metadata.namespace
+            - name: TELAR_ALLOW_HOSTS
+              value: "telar,telar.$(POD_NAMESPACE),telar.$(POD_NAMESPACE).svc,telar.$(POD_NAMESPACE).svc.cluster.local"
             # Every ready replica's address, from the headless Service.
             - name: TELAR_PEERS
               value: "dns:telar-peers:8080"

@@ -162,21 +162,18 @@ pub fn origin_allowed(headers: &HeaderMap, allowed: &[String]) -> bool {
     same_origin(&o, &host)
 }
 
-/// Whether the origin `origin` (lower case) is the one whose host and port
-/// are `host` (a `Host` header), default ports understood.
+/// Whether the origin `origin` (lower case) is `http://` or `https://`
+/// followed by `host` (a `Host` header), as the stream has always compared
+/// them.
 fn same_origin(origin: &str, host: &str) -> bool {
-    let (rest, default_port) = if let Some(r) = origin.strip_prefix("http://") {
-        (r, "80")
-    } else if let Some(r) = origin.strip_prefix("https://") {
-        (r, "443")
-    } else {
+    let Some(rest) = origin
+        .strip_prefix("http://")
+        .or_else(|| origin.strip_prefix("https://"))
+    else {
         return false;
     };
-    let (oname, oport) = split_host(rest);
-    let (hname, hport) = split_host(host);
-    !hname.is_empty()
-        && oname == hname
-        && oport.as_deref().unwrap_or(default_port) == hport.as_deref().unwrap_or(default_port)
+    let h = split_host(host);
+    !h.0.is_empty() && split_host(rest) == h
 }
 
 /// `name[:port]` or `[v6][:port]` as (lower-case name, port).
@@ -421,18 +418,12 @@ async fn json_error(r: Response) -> Response {
         message = status.canonical_reason().unwrap_or("error").to_string();
     }
     let code = match status.as_u16() {
-        400 => "bad_request",
-        403 => "forbidden",
         404 => "not_found",
         405 => "method_not_allowed",
-        408 => "timeout",
         413 => "body_too_large",
-        414 => "uri_too_long",
         415 => "unsupported_media_type",
         422 => "invalid_body",
-        426 => "upgrade_required",
         429 => "limit_reached",
-        431 => "headers_too_large",
         503 => "unavailable",
         s if s >= 500 => "internal",
         _ => "bad_request",
@@ -509,11 +500,15 @@ mod tests {
             none
         ));
         assert!(origin_allowed(
-            &h(Some("http://x.example"), "x.example:80", None),
+            &h(Some("https://X.example"), "x.example", None),
             none
         ));
         assert!(!origin_allowed(
-            &h(Some("https://x.example"), "x.example:80", None),
+            &h(Some("http://x.example:81"), "x.example:80", None),
+            none
+        ));
+        assert!(!origin_allowed(
+            &h(Some("ftp://x.example"), "x.example", None),
             none
         ));
         assert!(!origin_allowed(
