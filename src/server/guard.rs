@@ -531,6 +531,32 @@ mod tests {
         ));
     }
 
+    #[tokio::test]
+    async fn plain_text_errors_become_json() {
+        let text = (StatusCode::BAD_REQUEST, "Invalid URL: bad").into_response();
+        let r = json_error(text).await;
+        assert_eq!(r.status(), StatusCode::BAD_REQUEST);
+        assert_eq!(r.headers()[header::CONTENT_TYPE], "application/json");
+        let body = axum::body::to_bytes(r.into_body(), 4096)
+            .await
+            .expect("body");
+        let v: serde_json::Value = serde_json::from_slice(&body).expect("json");
+        assert_eq!(v["error"]["code"], "bad_request");
+        assert_eq!(v["error"]["message"], "Invalid URL: bad");
+        let empty = json_error(StatusCode::METHOD_NOT_ALLOWED.into_response()).await;
+        let body = axum::body::to_bytes(empty.into_body(), 4096)
+            .await
+            .expect("body");
+        let v: serde_json::Value = serde_json::from_slice(&body).expect("json");
+        assert_eq!(v["error"]["code"], "method_not_allowed");
+        assert_eq!(v["error"]["message"], "Method Not Allowed");
+        let fine = json_error((StatusCode::OK, "text").into_response()).await;
+        assert_eq!(
+            fine.headers()[header::CONTENT_TYPE],
+            "text/plain; charset=utf-8"
+        );
+    }
+
     #[test]
     fn paths() {
         assert_eq!(
