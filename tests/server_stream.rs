@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
 use telar::io::frame_codec;
-use telar::server::{AppState, ServerConfig, app};
+use telar::server::{AppState, ServerConfig, serve_app};
 use telar::session::Limits;
 use tokio_tungstenite::tungstenite::Message;
 
@@ -27,6 +27,7 @@ async fn start() -> Server {
         data_dir: data.path().to_path_buf(),
         limits: Limits::default(),
         allowed_origins: Vec::new(),
+        allowed_hosts: Vec::new(),
         replica: Default::default(),
     };
     let (state, _shutdown) = AppState::new(&config);
@@ -35,7 +36,11 @@ async fn start() -> Server {
         .await
         .expect("bind");
     let addr = listener.local_addr().expect("addr");
-    tokio::spawn(async move { axum::serve(listener, app(state)).await });
+    tokio::spawn(serve_app(
+        listener,
+        state,
+        Duration::from_secs(1),
+    ));
     Server { addr, _data: data }
 }
 

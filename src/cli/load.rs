@@ -13,7 +13,7 @@ use crate::cloth::spec::{
     ClothSpec, GridSpec, GustSpec, IntegratorSpec, Method, Orientation, PinPreset, PinSpec,
     RunSpec, SpringSpec, WindSpec,
 };
-use crate::server::{AppState, ServerConfig, app};
+use crate::server::{AppState, ServerConfig, serve_app};
 use crate::session::{CreateRequest, Limits, Mode};
 
 /// Settings of `telar load`.
@@ -117,13 +117,18 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
             ..Limits::default()
         },
         allowed_origins: Vec::new(),
+        allowed_hosts: Vec::new(),
         replica: Default::default(),
     };
     let (state, _shutdown) = AppState::new(&config);
     let registry = Arc::clone(&state.registry);
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let addr = listener.local_addr()?;
-    tokio::spawn(async move { axum::serve(listener, app(state)).await });
+    tokio::spawn(serve_app(
+        listener,
+        state,
+        Duration::from_secs(1),
+    ));
     let spec = workload(a.grid, a.dt);
     let mut ids = Vec::new();
     for _ in 0..a.sessions {

@@ -70,11 +70,18 @@ pub struct ServeArgs {
     /// new connection is answered 503 and closed.
     #[arg(long, env = "TELAR_MAX_CONNECTIONS", default_value_t = Limits::default().max_connections, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
     pub max_connections: usize,
-    /// Extra origins allowed to open WebSocket streams (comma-separated
-    /// `scheme://host[:port]`, or `*`); the server's own origin and clients
-    /// without an Origin header are always allowed.
+    /// Extra origins allowed to change state over REST and to open
+    /// WebSocket streams (comma-separated `scheme://host[:port]`, or `*`);
+    /// the server's own origin and clients without an Origin header are
+    /// always allowed.
     #[arg(long, env = "TELAR_ALLOW_ORIGINS", value_delimiter = ',')]
     pub allow_origin: Vec<String>,
+    /// Extra host names this server answers to (comma-separated names or
+    /// IP literals, any port; `*.example.com` for its subdomains; `*` for
+    /// any); loopback, the bound address (any IP when bound to 0.0.0.0 or
+    /// ::) and the --advertise-url host always are.
+    #[arg(long, env = "TELAR_ALLOW_HOSTS", value_delimiter = ',')]
+    pub allow_host: Vec<String>,
     /// This replica's name, put into every session and study id
     /// (`NAME.s1`); in Kubernetes, the pod's name. Unset: a server alone.
     #[arg(long, env = "TELAR_REPLICA")]
@@ -126,6 +133,7 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             ..Limits::default()
         },
         allowed_origins: a.allow_origin,
+        allowed_hosts: a.allow_host,
         replica: ReplicaConfig {
             name: a.replica,
             advertise_url: a.advertise_url.map(|u| u.trim_end_matches('/').to_string()),

@@ -5,6 +5,7 @@
 mod assets;
 mod equilibrium;
 mod error;
+mod guard;
 mod json;
 pub mod listen;
 pub mod replica;
@@ -38,6 +39,9 @@ pub struct ServerConfig {
     /// Origins allowed on the WebSocket upgrade besides the server's own
     /// (`scheme://host[:port]`, or `*` for any).
     pub allowed_origins: Vec<String>,
+    /// Host names and addresses this server answers to besides loopback,
+    /// the bound address and the advertised host (`*` for any).
+    pub allowed_hosts: Vec<String>,
     /// This replica's name and address, and where its peers are.
     pub replica: ReplicaConfig,
 }
@@ -49,6 +53,8 @@ pub struct AppState {
     /// Studies started over REST.
     pub studies: Arc<StudyRegistry>,
     pub allowed_origins: Arc<Vec<String>>,
+    /// Cross-site protection: which hosts and origins may talk to us.
+    pub guard: Arc<guard::Guard>,
     pub replica: Arc<ReplicaConfig>,
     /// The peers' names and URLs (for requests that belong elsewhere).
     pub peers: Arc<replica::Peers>,
@@ -77,6 +83,12 @@ impl AppState {
                 &config.replica.id_prefix(),
             )),
             allowed_origins: Arc::new(config.allowed_origins.clone()),
+            guard: Arc::new(guard::Guard::new(
+                config.addr,
+                &config.allowed_origins,
+                &config.allowed_hosts,
+                config.replica.advertise_url.as_deref(),
+            )),
             replica: Arc::new(config.replica.clone()),
             peers: Arc::new(replica::Peers::default()),
             solves: Arc::new(solves::Solves::new(config.limits.max_equilibrium_solves)),
@@ -95,9 +107,26 @@ pub fn app(state: AppState) -> Router {
             state.clone(),
             replica::route_to_owner,
         ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            guard::guard,
+        ))
         .layer(DefaultBodyLimit::max(limit))
         .layer(axum::Extension(json::BodyLimit(limit)))
         .with_state(state)
+}
+
+/// Serve `state`'s app on `listener` with its connection limits until its
+/// shutdown turns true, then wait up to `drain` for open connections (the
+/// tests' in-process servers run this too).
+pub async fn serve_app(listener: tokio::net::TcpListener, state: AppState, drain: Duration) {
+    let limits = listen::ConnectionLimits {
+        header_timeout: state.registry.limits.header_timeout,
+        max_connections: state.registry.limits.max_connections,
+    };
+    let stats = Arc::clone(&state.connections);
+    let shutdown = state.shutdown.clone();
+    listen::serve_connections(listener, app(state), limits, stats, shutdown, drain).await;
 }
 
 /// Now and then, stop sessions that nobody has watched or asked about for
@@ -138,21 +167,10 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     tracing::info!(addr = %local, data_dir = %config.data_dir.display(), "telar serving");
     eprintln!("telar: listening on http://{local}");
     let reaper = tokio::spawn(reap_idle(state.clone()));
-    let limits = listen::ConnectionLimits {
-        header_timeout: config.limits.header_timeout,
-        max_connections: config.limits.max_connections,
-    };
     let registry = Arc::clone(&state.registry);
     let studies = Arc::clone(&state.studies);
     let solves = Arc::clone(&state.solves);
-    let accepting = tokio::spawn(listen::serve_connections(
-        listener,
-        app(state.clone()),
-        limits,
-        Arc::clone(&state.connections),
-        state.shutdown.clone(),
-        STOP_WAIT + DRAIN_WAIT,
-    ));
+    let accepting = tokio::spawn(serve_app(listener, state, STOP_WAIT + DRAIN_WAIT));
     shutdown_signal().await;
     tracing::info!("shutting down");
     registry.begin_shutdown();

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, State};
-use axum::http::{HeaderMap, StatusCode, header};
+use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use bytes::Bytes;
 use futures_util::stream::{SplitSink, SplitStream};
@@ -111,27 +111,6 @@ impl Default for Subscription {
     }
 }
 
-fn origin_allowed(headers: &HeaderMap, allowed: &[String]) -> bool {
-    let Some(origin) = headers.get(header::ORIGIN).and_then(|o| o.to_str().ok()) else {
-        return true; // not a browser: no Origin header
-    };
-    if allowed
-        .iter()
-        .any(|a| a == "*" || a.eq_ignore_ascii_case(origin))
-    {
-        return true;
-    }
-    let host = headers
-        .get(header::HOST)
-        .and_then(|h| h.to_str().ok())
-        .unwrap_or("");
-    let bare = origin
-        .strip_prefix("http://")
-        .or_else(|| origin.strip_prefix("https://"))
-        .unwrap_or("");
-    !host.is_empty() && bare.eq_ignore_ascii_case(host)
-}
-
 /// `GET /api/v1/sessions/{id}/stream`: upgrade to the stream.
 pub async fn stream(
     State(state): State<AppState>,
@@ -144,7 +123,7 @@ pub async fn stream(
             .with_field("id")
             .into_response();
     };
-    if !origin_allowed(&headers, &state.allowed_origins) {
+    if !super::guard::origin_allowed(&headers, &state.allowed_origins) {
         return ApiError::new(
             StatusCode::FORBIDDEN,
             "forbidden_origin",

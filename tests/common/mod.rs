@@ -187,7 +187,7 @@ pub fn serve_on(
     limits: telar::session::Limits,
     replica: telar::server::ReplicaConfig,
 ) -> InProcess {
-    use telar::server::{AppState, ServerConfig, app};
+    use telar::server::{AppState, ServerConfig, serve_app};
     let data = tempfile::tempdir().expect("tempdir");
     let addr = listener.local_addr().expect("local addr");
     let config = ServerConfig {
@@ -195,10 +195,15 @@ pub fn serve_on(
         data_dir: data.path().to_path_buf(),
         limits,
         allowed_origins: Vec::new(),
+        allowed_hosts: Vec::new(),
         replica,
     };
     let (state, shutdown) = AppState::new(&config);
-    tokio::spawn(async move { axum::serve(listener, app(state)).await });
+    tokio::spawn(serve_app(
+        listener,
+        state,
+        std::time::Duration::from_secs(1),
+    ));
     InProcess {
         addr,
         data,
