@@ -1,29 +1,29 @@
 //! telar: mass-spring cloth simulation after Provot (1995).
 //!
-//! # Layout
+//! # Floors
+//!
+//! Each module may use the ones listed before it, never one after it
+//! (`tests/layers.rs` checks; `ARCHITECTURE.md` is the map):
 //!
 //! - [`cloth`]: the physics. Spec and validation, mesh, struct-of-arrays
-//!   state, one file per force and per integrator, contact (obstacles and
-//!   self-collision), observables, the simulation loop. Synchronous,
-//!   deterministic, no I/O.
-//! - [`io`]: extended XYZ trajectories, CSV series, atomic file writes.
-//! - [`run`]: a batch run from a spec to an output folder.
-//! - [`equilibrium`]: the rest shape of a spec, found by minimising its
-//!   energy, as files.
-//! - [`bench`]: the standard throughput workload and the reference program.
-//! - [`session`]: sessions as actors: a worker thread per cloth, commands
-//!   on a bounded channel, frames latest-wins, events, limits.
-//! - [`server`]: axum routes under `/api/v1`, the WebSocket stream, errors,
-//!   metrics, graceful shutdown.
-//! - [`cli`]: the `telar` command line (`serve`, `run`, `validate`,
-//!   `bench`, `load`, `healthcheck`).
+//!   state, one file per force and per integrator, contact, the rest-shape
+//!   solver, observables, the simulation loop. Deterministic, no I/O.
+//! - [`io`]: file formats: extended XYZ, CSV, the binary stream frame,
+//!   JSON parsing with field paths, atomic writes.
+//! - [`batch`]: a run from a spec to an output folder; the rest shape as
+//!   files.
+//! - [`study`]: sweeps of batch runs, their aggregates, plots and reports.
+//! - [`session`]: live sessions as actors (a worker thread per cloth,
+//!   bounded commands, latest-wins frames) and study jobs, each with its
+//!   limits.
+//! - [`server`]: HTTP and WebSocket only: routes, guards, views, errors,
+//!   the accept loop and shutdown.
+//! - [`cli`]: the `telar` command line, one file per command.
 
-pub mod bench;
+pub mod batch;
 pub mod cli;
 pub mod cloth;
-pub mod equilibrium;
 pub mod io;
-pub mod run;
 pub mod server;
 pub mod session;
 pub mod study;

@@ -165,7 +165,7 @@ fn a_spec_with_obstacles_is_accepted_inside_a_session_body_and_a_study() {
     let req: telar::session::CreateRequest = parse_json(&body, "body").expect("session body");
     assert_eq!(req.spec.obstacles.len(), 1);
     let study = json!({ "version": 1, "name": "drop", "base": spec }).to_string();
-    let s = telar::study::spec::parse(&study).expect("study");
+    let s = telar::study::study_spec::parse(&study).expect("study");
     assert_eq!(s.base.obstacles.len(), 1);
     // Other arrays still may not hold objects.
     let bad = json!({ "spec": { "pins": { "points": [{ "i": 0 }] } } }).to_string();

@@ -4,7 +4,7 @@ mod common;
 
 use common::{blank, sim, with_method};
 use telar::cloth::spec::{GustSpec, Method, Orientation, PinPreset};
-use telar::run::{RunOptions, run};
+use telar::batch::run::{RunOptions, run};
 
 fn bits(sim: &telar::cloth::Simulation) -> Vec<u64> {
     let s = sim.state();

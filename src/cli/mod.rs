@@ -1,13 +1,14 @@
 //! The `telar` command line: `serve`, `run`, `equilibrium`, `validate`,
 //! `study`, `bench`.
 
-mod bench;
-mod equilibrium;
-mod healthcheck;
-mod load;
-mod run;
-mod serve;
-mod study;
+mod bench_command;
+mod bench_workload;
+mod equilibrium_command;
+mod healthcheck_command;
+mod load_command;
+mod run_command;
+mod serve_command;
+mod study_command;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -56,10 +57,10 @@ pub fn init_tracing(format: LogFormat, default_level: &str) {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Serve the REST API and the WebSocket stream of live sessions.
-    Serve(serve::ServeArgs),
+    Serve(serve_command::ServeArgs),
     /// Load benchmark: realtime sessions with WebSocket clients, measured
     /// from the clients.
-    Load(load::LoadArgs),
+    Load(load_command::LoadArgs),
     /// Exit 0 if the server at --addr answers /healthz (for containers).
     Healthcheck {
         /// The server's address.
@@ -98,7 +99,7 @@ pub enum Command {
     },
     /// Run one of the report's studies, or a sweep from a study spec: a
     /// folder of CSV series, summaries, SVG/PNG plots and report.md.
-    Study(study::StudyArgs),
+    Study(study_command::StudyArgs),
     /// Check a spec and print what it describes, or what is wrong with it.
     Validate {
         /// The cloth spec (JSON).
@@ -138,23 +139,23 @@ pub fn main(cli: Cli) -> ExitCode {
     };
     init_tracing(cli.log_format, level);
     match cli.command {
-        Command::Serve(args) => serve::serve(args),
-        Command::Load(args) => load::load(args),
-        Command::Healthcheck { addr } => healthcheck::healthcheck(addr),
+        Command::Serve(args) => serve_command::serve(args),
+        Command::Load(args) => load_command::load(args),
+        Command::Healthcheck { addr } => healthcheck_command::healthcheck(addr),
         Command::Run {
             spec,
             out,
             threads,
             quiet,
-        } => run::run(&spec, out, threads, quiet),
+        } => run_command::run(&spec, out, threads, quiet),
         Command::Equilibrium {
             spec,
             out,
             tolerance,
             max_iterations,
-        } => equilibrium::equilibrium(&spec, out, tolerance, max_iterations),
-        Command::Validate { spec } => run::validate(&spec),
-        Command::Study(args) => study::study(args),
+        } => equilibrium_command::equilibrium(&spec, out, tolerance, max_iterations),
+        Command::Validate { spec } => run_command::validate(&spec),
+        Command::Study(args) => study_command::study(args),
         Command::Bench {
             sizes,
             threads,
@@ -162,7 +163,7 @@ pub fn main(cli: Cli) -> ExitCode {
             work,
             ceiling,
             no_ceiling,
-        } => bench::bench(&sizes, &threads, &methods, work, ceiling, no_ceiling),
+        } => bench_command::bench(&sizes, &threads, &methods, work, ceiling, no_ceiling),
     }
 }
 

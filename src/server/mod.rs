@@ -3,7 +3,7 @@
 //! session workers through `session`.
 
 mod assets;
-mod equilibrium;
+mod equilibrium_route;
 mod error;
 mod guard;
 mod json;

@@ -17,7 +17,7 @@ use serde_json::{Value, json};
 
 use super::json::ApiJson;
 use super::replica::ReplicaView;
-use super::{ApiError, AppState, equilibrium, studies, ws};
+use super::{ApiError, AppState, equilibrium_route, studies, ws};
 use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
 
 /// Every route: method, path, handler. The router is built from this table.
@@ -55,7 +55,7 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
         (
             "post",
             "/api/v1/equilibrium",
-            post(equilibrium::equilibrium),
+            post(equilibrium_route::equilibrium),
         ),
         ("get", "/api/v1/studies", get(studies::list)),
         ("post", "/api/v1/studies", post(studies::create)),

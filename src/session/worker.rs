@@ -15,7 +15,7 @@ use super::{
     lock,
 };
 use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation, Slicer};
-use crate::run::{Recorder, RunStatus};
+use crate::batch::run::{Recorder, RunStatus};
 
 /// Control operations that may wait for a worker.
 const COMMAND_QUEUE: usize = 64;

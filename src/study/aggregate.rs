@@ -2,9 +2,9 @@
 //! at every recorded time, and per-run summaries.
 
 use super::runner::RunResult;
-use super::spec::Plan;
+use super::study_spec::Plan;
 use crate::cloth::Observables;
-use crate::run::RunStatus;
+use crate::batch::run::RunStatus;
 
 /// Mean, sample standard deviation, extremes and count of some values
 /// (non-finite and missing values left out).

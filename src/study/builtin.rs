@@ -15,7 +15,7 @@ use serde_json::json;
 
 use super::aggregate::{Aggregate, PointStats};
 use super::plot::{Chart, Reference, Series, Style};
-use super::spec::{Plan, StudySpec};
+use super::study_spec::{Plan, StudySpec};
 use crate::cloth::ClothSpec;
 
 /// Which size of a built-in study to run.
@@ -845,7 +845,7 @@ mod tests {
     fn every_builtin_plans_at_both_scales() {
         for b in BUILTINS {
             for scale in [Scale::Full, Scale::Quick] {
-                let plan = super::super::spec::plan((b.spec)(scale));
+                let plan = super::super::study_spec::plan((b.spec)(scale));
                 assert!(plan.is_ok(), "{} {scale:?}: {plan:?}", b.name);
                 assert_eq!(plan.expect("test data").spec.name, b.name);
             }

@@ -15,7 +15,7 @@ pub mod builtin;
 pub mod output;
 pub mod plot;
 pub mod runner;
-pub mod spec;
+pub mod study_spec;
 
 use std::path::Path;
 use std::time::Instant;
@@ -24,7 +24,7 @@ pub use aggregate::Aggregate;
 pub use builtin::{Analysis, BUILTINS, Builtin, Finding, Scale, builtin};
 pub use output::Outcome;
 pub use runner::{Progress, RunResult};
-pub use spec::{Plan, StudySpec, plan};
+pub use study_spec::{Plan, StudySpec, plan};
 
 /// What to run: a named built-in, a built-in with its spec changed (a
 /// different time step, say: its findings are still checked), or a user's

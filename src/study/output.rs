@@ -11,7 +11,7 @@ use super::aggregate::{Aggregate, Stat};
 use super::builtin::{Analysis, fmt};
 use super::plot::{self, Chart, Series, Style};
 use super::runner::RunResult;
-use super::spec::{Plan, value_text};
+use super::study_spec::{Plan, value_text};
 use crate::io::atomic::write_atomic;
 use crate::io::push_f64;
 

@@ -16,10 +16,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::spec::{Edge, Plan, Point, with_pins};
+use super::study_spec::{Edge, Plan, Point, with_pins};
 use crate::cloth::slice::advance_while;
 use crate::cloth::{Observer, Params, RestDetector, Simulation, Slicer};
-use crate::run::RunStatus;
+use crate::batch::run::RunStatus;
 
 /// How far a run got, for progress reports and cancellation.
 #[derive(Debug, Default)]
@@ -395,7 +395,7 @@ mod tests {
     /// from it, and the copy is what running it gives.
     #[test]
     fn a_repeated_run_is_copied_exactly() {
-        let spec = super::super::spec::parse(
+        let spec = super::super::study_spec::parse(
             r#"{"version": 1, "name": "memo",
                 "base": {"version": 1, "grid": {"nx": 4, "ny": 4, "spacing": 0.1},
                          "springs": {"stiffness": 1000}, "damping": 1.0,
@@ -406,7 +406,7 @@ mod tests {
                 "repetitions": 6, "series": ["kinetic"], "seed": 9}"#,
         )
         .expect("valid study");
-        let plan = super::super::spec::plan(spec).expect("plans");
+        let plan = super::super::study_spec::plan(spec).expect("plans");
         let progress = Progress::default();
         let out = run_all(&plan, 2, &progress, &|_| {});
         assert_eq!(out.len(), 12);

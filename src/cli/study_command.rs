@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
-use super::run::EXIT_BAD_SPEC;
+use super::run_command::EXIT_BAD_SPEC;
 use crate::cloth::spec::Method;
 use crate::study::{self, BUILTINS, Progress, Scale, Source};
 
@@ -61,7 +61,7 @@ pub fn source(name: &str, quick: bool) -> Result<Source, String> {
     }
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read study {}: {e}", path.display()))?;
-    study::spec::parse(&text).map(Source::Spec).map_err(|e| {
+    study::study_spec::parse(&text).map(Source::Spec).map_err(|e| {
         let lines: Vec<String> = e.errors.iter().map(|fe| format!("  {fe}")).collect();
         format!("invalid study {}:\n{}", path.display(), lines.join("\n"))
     })

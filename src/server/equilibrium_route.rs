@@ -87,7 +87,7 @@ pub(super) async fn equilibrium(
     // The thread keeps the slot: the place frees when the core does.
     let mut job = tokio::task::spawn_blocking(move || {
         let _slot = slot;
-        crate::equilibrium::equilibrium_until(&spec, &params, &opts, &flag)
+        crate::batch::equilibrium_files::equilibrium_until(&spec, &params, &opts, &flag)
     });
     let timeout = state.registry.limits.equilibrium_timeout;
     let joined = match tokio::time::timeout(timeout, &mut job).await {

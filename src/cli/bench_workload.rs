@@ -87,14 +87,12 @@ pub fn check(sim: &Simulation) -> Check {
     }
 }
 
-/// One timed measurement of telar.
+/// One timed measurement of telar (of the size, method, threads and
+/// steps its caller asked for).
 #[derive(Debug, Clone)]
 pub struct Measurement {
-    pub method: Method,
-    pub n: u32,
-    pub threads: usize,
+    /// Threads the simulation really stepped on (small grids use fewer).
     pub threads_used: usize,
-    pub steps: u64,
     pub wall_s: f64,
     pub particle_steps_per_s: f64,
     pub check: Check,
@@ -110,11 +108,7 @@ pub fn measure(n: u32, method: Method, threads: usize, steps: u64) -> anyhow::Re
     sim.advance(steps)?;
     let wall_s = t0.elapsed().as_secs_f64();
     Ok(Measurement {
-        method,
-        n,
-        threads,
         threads_used: sim.threads(),
-        steps,
         wall_s,
         particle_steps_per_s: (n as f64).powi(2) * steps as f64 / wall_s,
         check: check(&sim),

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use super::run::{EXIT_BAD_SPEC, load};
+use super::run_command::{EXIT_BAD_SPEC, load};
 use crate::cloth::equilibrium::EquilibriumOptions;
 
 /// Exit code when the solver stopped short of its tolerance.
@@ -23,7 +23,7 @@ pub fn equilibrium(
         tolerance,
         max_iterations,
     };
-    let (report, xyz) = match crate::equilibrium::equilibrium(&spec, &params, &opts) {
+    let (report, xyz) = match crate::batch::equilibrium_files::equilibrium(&spec, &params, &opts) {
         Ok(x) => x,
         Err(e) => {
             eprintln!("error: no rest shape for {}:", spec_path.display());
@@ -38,7 +38,7 @@ pub fn equilibrium(
             return ExitCode::from(EXIT_BAD_SPEC);
         }
     };
-    if let Err(e) = crate::equilibrium::write(&out, &report, &xyz) {
+    if let Err(e) = crate::batch::equilibrium_files::write(&out, &report, &xyz) {
         eprintln!("error: {e:#}");
         return ExitCode::FAILURE;
     }

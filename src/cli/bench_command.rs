@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::bench::{
+use super::bench_workload::{
     Measurement, build_ceiling, find_ceiling_sources, measure, run_ceiling, steps_for,
 };
 use crate::cloth::spec::Method;

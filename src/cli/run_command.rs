@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use crate::cloth::{ClothSpec, Params};
-use crate::run::{RunOptions, RunStatus};
+use crate::batch::run::{RunOptions, RunStatus};
 
 /// Exit code of a spec that does not validate (or cannot be read).
 pub const EXIT_BAD_SPEC: u8 = 2;
@@ -39,7 +39,7 @@ pub fn run(spec_path: &Path, out: PathBuf, threads: Option<usize>, quiet: bool) 
         threads: threads.unwrap_or_else(super::default_threads),
         progress: !quiet && std::io::stderr().is_terminal(),
     };
-    match crate::run::run(&spec, params, &opts) {
+    match crate::batch::run::run(&spec, params, &opts) {
         Ok(summary) => {
             let rest = summary
                 .time_to_rest
