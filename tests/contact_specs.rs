@@ -3,7 +3,8 @@
 
 use serde_json::{Value, json};
 use telar::cloth::Params;
-use telar::cloth::params::{SpecError, parse_json};
+use telar::cloth::SpecError;
+use telar::io::json::parse_json;
 
 fn base() -> Value {
     json!({
@@ -19,7 +20,7 @@ fn base() -> Value {
 fn validate(change: impl FnOnce(&mut Value)) -> Result<Params, SpecError> {
     let mut spec = base();
     change(&mut spec);
-    Params::from_json(&spec.to_string()).map(|(_, p)| p)
+    telar::io::json::spec_and_params(&spec.to_string()).map(|(_, p)| p)
 }
 
 /// The field and message of the first error, which must name `field` and
@@ -133,7 +134,7 @@ fn bad_obstacles_are_refused_by_field() {
         "\"version\":1",
         "\"version\":1,\"obstacles\":[{\"shape\":\"sphere\",\"center\":[0,0,0],\"radius\":NaN}]",
     );
-    let e = Params::from_json(&text).expect_err("NaN refused");
+    let e = telar::io::json::spec_and_params(&text).expect_err("NaN refused");
     assert!(e.first().message.contains("NaN"), "{e}");
 }
 

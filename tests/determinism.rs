@@ -3,8 +3,8 @@
 mod common;
 
 use common::{blank, sim, with_method};
-use telar::cloth::spec::{GustSpec, Method, Orientation, PinPreset};
 use telar::batch::run::{RunOptions, run};
+use telar::cloth::spec::{GustSpec, Method, Orientation, PinPreset};
 
 fn bits(sim: &telar::cloth::Simulation) -> Vec<u64> {
     let s = sim.state();

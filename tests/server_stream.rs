@@ -36,11 +36,7 @@ async fn start() -> Server {
         .await
         .expect("bind");
     let addr = listener.local_addr().expect("addr");
-    tokio::spawn(serve_app(
-        listener,
-        state,
-        Duration::from_secs(1),
-    ));
+    tokio::spawn(serve_app(listener, state, Duration::from_secs(1)));
     Server { addr, _data: data }
 }
 

@@ -5,8 +5,8 @@ mod common;
 
 use common::{blank, sim, with_method};
 use nalgebra::Vector3;
-use telar::cloth::params::stable_dt;
 use telar::cloth::spec::{Method, Orientation, PinPreset};
+use telar::cloth::stability::stable_dt;
 use telar::cloth::{Params, SimError, Simulation};
 
 /// Largest amplitude growth of one particle on a spring (omega = 10 rad/s)

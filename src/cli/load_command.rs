@@ -124,11 +124,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
     let registry = Arc::clone(&state.registry);
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let addr = listener.local_addr()?;
-    tokio::spawn(serve_app(
-        listener,
-        state,
-        Duration::from_secs(1),
-    ));
+    tokio::spawn(serve_app(listener, state, Duration::from_secs(1)));
     let spec = workload(a.grid, a.dt);
     let mut ids = Vec::new();
     for _ in 0..a.sessions {

@@ -4,8 +4,8 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::cloth::{ClothSpec, Params};
 use crate::batch::run::{RunOptions, RunStatus};
+use crate::cloth::{ClothSpec, Params};
 
 /// Exit code of a spec that does not validate (or cannot be read).
 pub const EXIT_BAD_SPEC: u8 = 2;
@@ -20,7 +20,7 @@ pub(super) fn load(path: &Path) -> Result<(ClothSpec, Params), ExitCode> {
             return Err(ExitCode::from(EXIT_BAD_SPEC));
         }
     };
-    Params::from_json(&text).map_err(|e| {
+    crate::io::json::spec_and_params(&text).map_err(|e| {
         eprintln!("error: invalid spec {}:", path.display());
         for fe in &e.errors {
             eprintln!("  {fe}");

@@ -61,10 +61,12 @@ pub fn source(name: &str, quick: bool) -> Result<Source, String> {
     }
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read study {}: {e}", path.display()))?;
-    study::study_spec::parse(&text).map(Source::Spec).map_err(|e| {
-        let lines: Vec<String> = e.errors.iter().map(|fe| format!("  {fe}")).collect();
-        format!("invalid study {}:\n{}", path.display(), lines.join("\n"))
-    })
+    study::study_spec::parse(&text)
+        .map(Source::Spec)
+        .map_err(|e| {
+            let lines: Vec<String> = e.errors.iter().map(|fe| format!("  {fe}")).collect();
+            format!("invalid study {}:\n{}", path.display(), lines.join("\n"))
+        })
 }
 
 pub fn study(args: StudyArgs) -> ExitCode {

@@ -3,6 +3,7 @@
 //! `spec` (what a user writes) -> `params` (checked) -> `mesh` (structure)
 //! -> `sim` (state + `forces` + `integrators`) -> `observe` (what is measured).
 
+pub mod checker;
 pub mod contact;
 pub mod equilibrium;
 pub mod forces;
@@ -15,6 +16,7 @@ pub mod params;
 pub mod sim;
 pub mod slice;
 pub mod spec;
+pub mod stability;
 pub mod state;
 pub mod strain_limit;
 pub mod tearing;

@@ -4,15 +4,16 @@
 //! Limits are explicit constants so that the CLI, the server and the README
 //! all say the same thing.
 
-use std::fmt;
-
 use nalgebra::Vector3;
 
+use super::checker::Checker;
+pub use super::checker::{FieldError, MAX_MAGNITUDE, SpecError};
 use super::contact::ContactParams;
 use super::spec::{
     ClothSpec, GustSpec, Method, Orientation, PinPreset, SPEC_VERSION, StrainLimitSpec,
     TearingSpec, WindModelName, WindSpec,
 };
+pub use super::stability::{StableDt, stable_dt};
 
 /// Largest number of particles along one side of the grid.
 pub const MAX_SIDE: u32 = 2048;
@@ -28,66 +29,6 @@ pub const MAX_FRAMES: u64 = 100_000;
 pub const MAX_IMPLICIT_DT: f64 = 0.1;
 /// Most conjugate gradient iterations per implicit step.
 pub const MAX_CG_ITERATIONS: u32 = 100_000;
-/// Largest accepted magnitude of dimensional inputs (mass, stiffness, ...).
-pub const MAX_MAGNITUDE: f64 = 1e9;
-
-/// One thing wrong with a spec.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct FieldError {
-    /// Dotted path of the field, e.g. `grid.nx` or `pins.points[2]`.
-    pub field: String,
-    /// What is wrong, with the rule and the value found.
-    pub message: String,
-}
-
-impl fmt::Display for FieldError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.field, self.message)
-    }
-}
-
-/// Everything wrong with a spec (at least one entry).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub struct SpecError {
-    /// The problems, in the order of the spec's fields.
-    pub errors: Vec<FieldError>,
-    /// The text is not JSON at all (as opposed to JSON that breaks a rule).
-    pub syntax: bool,
-}
-
-impl SpecError {
-    fn one(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            errors: vec![FieldError {
-                field: field.into(),
-                message: message.into(),
-            }],
-            syntax: false,
-        }
-    }
-
-    fn syntax(mut self) -> Self {
-        self.syntax = true;
-        self
-    }
-
-    /// The first problem (the one to show when there is room for one).
-    pub fn first(&self) -> &FieldError {
-        &self.errors[0]
-    }
-}
-
-impl fmt::Display for SpecError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (n, e) in self.errors.iter().enumerate() {
-            if n > 0 {
-                writeln!(f)?;
-            }
-            write!(f, "{e}")?;
-        }
-        Ok(())
-    }
-}
 
 /// Spring topology by neighbour count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -249,13 +190,6 @@ impl Params {
             self.damping + self.viscosity,
             self.mass,
         )
-    }
-
-    /// Parse JSON text into a spec and validate it.
-    pub fn from_json(text: &str) -> Result<(ClothSpec, Params), SpecError> {
-        let spec = parse_spec(text)?;
-        let params = Params::from_spec(&spec)?;
-        Ok((spec, params))
     }
 
     /// Validate a spec.
@@ -447,7 +381,8 @@ impl Params {
             valid("particle_mass", spec.particle_mass),
             valid("grid.spacing", g.spacing),
         );
-        let contact = super::contact::spec::check(&mut c, spec, dt_ok, mass_ok, spacing_ok);
+        let contact =
+            super::contact::contact_check::check(&mut c, spec, dt_ok, mass_ok, spacing_ok);
         if !c.errors.is_empty() {
             return Err(SpecError {
                 errors: c.errors,
@@ -495,364 +430,8 @@ impl Params {
     }
 }
 
-/// Parse JSON text into a [`ClothSpec`]; errors name the field path.
-pub fn parse_spec(text: &str) -> Result<ClothSpec, SpecError> {
-    parse_json(text, "spec")
-}
-
-/// Parse a JSON object into any serde type, with errors that name the
-/// field path (`root` for the document itself) and say what is wrong in
-/// words. The document must be an object, and no array may hold an object
-/// (serde would otherwise read a struct from an array, field by field).
-pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, root: &str) -> Result<T, SpecError> {
-    parse_json_allowing(text, root, &[])
-}
-
-/// [`parse_json`], except that the arrays at the dotted paths `object_arrays`
-/// (lists of records, such as a study's `vary`) may hold objects.
-pub fn parse_json_allowing<T: serde::de::DeserializeOwned>(
-    text: &str,
-    root: &str,
-    object_arrays: &[&str],
-) -> Result<T, SpecError> {
-    if text.trim().is_empty() {
-        return Err(SpecError::one(root, "is empty: expected a JSON object").syntax());
-    }
-    if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
-        if !value.is_object() {
-            return Err(SpecError::one(root, "must be a JSON object"));
-        }
-        if let Some((path, n)) = object_in_array(&value, String::new(), object_arrays) {
-            return Err(SpecError::one(
-                if path.is_empty() {
-                    root.to_string()
-                } else {
-                    path
-                },
-                format!(
-                    "is an array with an object at [{n}]: where an object is expected write \
-                     one, and arrays hold only numbers or arrays of numbers"
-                ),
-            ));
-        }
-        if let Some(path) = null_in(&value, String::new()) {
-            return Err(SpecError::one(
-                path,
-                "must not be null: leave the field out for its default, or give a value",
-            ));
-        }
-    }
-    let mut de = serde_json::Deserializer::from_str(text);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        // serde_path_to_error writes `?` for a segment it cannot name.
-        let path = e.path().to_string().replace(".?", "");
-        let path = if path == "?" { ".".to_string() } else { path };
-        let inner = e.inner();
-        let at = if inner.line() == 0 {
-            "in the message".to_string()
-        } else {
-            format!("at line {} column {}", inner.line(), inner.column())
-        };
-        let raw = inner.to_string();
-        // serde_json appends the position; we say it our way.
-        let what = raw.split(" at line ").next().unwrap_or(&raw).to_string();
-        let join = |name: &str| {
-            if path == "." || path.is_empty() {
-                name.to_string()
-            } else {
-                format!("{path}.{name}")
-            }
-        };
-        let field = if path == "." || path.is_empty() { root.to_string() } else { path.clone() };
-        let named = |prefix: &str| {
-            what.strip_prefix(prefix)
-                .and_then(|rest| rest.split('`').next())
-                .map(str::to_string)
-        };
-        if let Some(name) = named("missing field `") {
-            return SpecError::one(join(&name), format!("is required but missing ({at})"));
-        }
-        if let Some(name) = named("unknown field `") {
-            let expected = what.split(", expected ").nth(1).unwrap_or("no other field");
-            // The path already ends at the unknown field.
-            let name = if path == "." || path.is_empty() { name } else { field.clone() };
-            return SpecError::one(
-                name,
-                format!("is not a field of this spec; expected {expected} ({at})"),
-            );
-        }
-        let syntax = matches!(
-            inner.classify(),
-            serde_json::error::Category::Eof | serde_json::error::Category::Syntax
-        );
-        let message = match inner.classify() {
-            serde_json::error::Category::Eof => {
-                format!("the JSON ends too early ({at})")
-            }
-            serde_json::error::Category::Syntax if what == "number out of range" => {
-                format!("the number is out of range of a 64-bit float; values must be finite ({at})")
-            }
-            serde_json::error::Category::Syntax if what == "expected value" && field != root => {
-                format!("expected a JSON value; JSON has no NaN or Infinity, numbers must be finite ({at})")
-            }
-            serde_json::error::Category::Syntax => {
-                format!("is not valid JSON: {what} ({at})")
-            }
-            _ if what.starts_with("invalid type: floating point")
-                && what.split(", expected ").nth(1).is_some_and(is_integer_type) =>
-            {
-                let got = what.split('`').nth(1).unwrap_or("a fraction");
-                format!(
-                    "must be an integer, written without a fraction or an exponent (1, not \
-                     1.0 or 1e0); got {got} ({at})"
-                )
-            }
-            _ => format!("{what} ({at})"),
-        };
-        let e = SpecError::one(field, message);
-        if syntax { e.syntax() } else { e }
-    })?;
-    de.end().map_err(|e| {
-        SpecError::one(
-            root,
-            format!(
-                "unexpected text after the JSON object at line {} column {}",
-                e.line(),
-                e.column()
-            ),
-        )
-        .syntax()
-    })?;
-    Ok(value)
-}
-
-/// Whether serde's name of an expected type is an integer type (`u32`,
-/// `i64`, ...).
-fn is_integer_type(t: &str) -> bool {
-    let t = t.trim();
-    let digits = t.strip_prefix('u').or_else(|| t.strip_prefix('i'));
-    matches!(t, "usize" | "isize")
-        || digits.is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
-}
-
-/// Lists of records a cloth spec holds, wherever the spec sits in a
-/// document (`obstacles`, `spec.obstacles`, `base.obstacles`, ...).
-const SPEC_RECORD_LISTS: [&str; 1] = ["obstacles"];
-
-/// Whether the array at `path` is one of [`SPEC_RECORD_LISTS`].
-fn is_record_list(path: &str) -> bool {
-    let last = path.rsplit('.').next().unwrap_or(path);
-    SPEC_RECORD_LISTS.contains(&last)
-}
-
-/// Fields that may be `null` (`null` meaning none): a WebSocket control
-/// message's `id`. No field of a spec or a REST body is nullable.
-const NULLABLE: [&str; 1] = ["id"];
-
-/// The path of the first `null` that is not at one of [`NULLABLE`].
-fn null_in(v: &serde_json::Value, path: String) -> Option<String> {
-    match v {
-        serde_json::Value::Null if !NULLABLE.contains(&path.as_str()) => Some(path),
-        serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
-            let p = if path.is_empty() {
-                k.clone()
-            } else {
-                format!("{path}.{k}")
-            };
-            null_in(x, p)
-        }),
-        serde_json::Value::Array(a) => a
-            .iter()
-            .enumerate()
-            .find_map(|(n, x)| null_in(x, format!("{path}[{n}]"))),
-        _ => None,
-    }
-}
-
-/// The first array that holds an object: its path and the object's index.
-fn object_in_array(
-    v: &serde_json::Value,
-    path: String,
-    allowed: &[&str],
-) -> Option<(String, usize)> {
-    match v {
-        serde_json::Value::Object(m) => m.iter().find_map(|(k, x)| {
-            let p = if path.is_empty() {
-                k.clone()
-            } else {
-                format!("{path}.{k}")
-            };
-            object_in_array(x, p, allowed)
-        }),
-        serde_json::Value::Array(a) => a.iter().enumerate().find_map(|(n, x)| {
-            if x.is_object() && !allowed.contains(&path.as_str()) && !is_record_list(&path) {
-                Some((path.clone(), n))
-            } else {
-                object_in_array(x, format!("{path}[{n}]"), allowed)
-            }
-        }),
-        _ => None,
-    }
-}
-
-/// An explicit integrator's stable step for this cloth, with its derivation.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StableDt {
-    /// Largest stable step, s.
-    pub dt_max: f64,
-    /// One line saying where the bound comes from.
-    pub explain: String,
-}
-
-/// Stability bound of an explicit integrator (model.md section 4).
-///
-/// `k_max` is the largest stiffness sum at a particle; by Gershgorin the
-/// stiffness matrix's largest eigenvalue over `m` is at most
-/// `omega_max^2 = 2 k_max / m`. On the oscillator `a = -omega^2 x`,
-/// symplectic Euler and velocity Verlet are stable for `omega dt < 2`, RK4
-/// for `omega dt < 2 sqrt 2`, and the report's Beeman (Adams-Moulton
-/// corrector) for `omega dt < sqrt 3` (the largest root of its step matrix
-/// reaches 1 there; `tests/stability.rs` checks both sides). Linear drag and spring dampers bound the step by
-/// `dt < 2 m / (c + k_f + 2 kd_max)` in the same way.
-#[allow(clippy::too_many_arguments)]
-pub fn stable_dt(
-    method: Method,
-    nx: usize,
-    ny: usize,
-    topology: Topology,
-    stiffness: FamilyStiffness,
-    damper: f64,
-    drag: f64,
-    mass: f64,
-) -> StableDt {
-    // The centre particle has the most neighbours on any grid.
-    let (ci, cj) = ((nx / 2) as i64, (ny / 2) as i64);
-    let mut k_max = 0.0;
-    let mut links = 0u32;
-    for (family, (di, dj)) in crate::cloth::mesh::NEIGHBOUR_OFFSETS {
-        if !family.in_topology(topology) {
-            continue;
-        }
-        let (i, j) = (ci + di, cj + dj);
-        if i >= 0 && j >= 0 && (i as usize) < nx && (j as usize) < ny {
-            k_max += family.stiffness(stiffness);
-            links += 1;
-        }
-    }
-    let reach = match method {
-        Method::Rk4 => 2.0 * std::f64::consts::SQRT_2,
-        Method::Beeman => 3.0f64.sqrt(),
-        Method::SymplecticEuler | Method::VelocityVerlet => 2.0,
-        Method::ImplicitEuler | Method::Bdf2 => {
-            return StableDt {
-                dt_max: MAX_IMPLICIT_DT,
-                explain: format!(
-                    "an implicit method is stable at any step; telar caps it at {MAX_IMPLICIT_DT} s so that a step resolves the swing"
-                ),
-            };
-        }
-    };
-    let omega_max = (2.0 * k_max / mass).sqrt();
-    let dt_spring = if omega_max > 0.0 {
-        reach / omega_max
-    } else {
-        f64::INFINITY
-    };
-    let damp_sum = drag + 2.0 * damper * f64::from(links);
-    let dt_damp = if damp_sum > 0.0 {
-        2.0 * mass / damp_sum
-    } else {
-        f64::INFINITY
-    };
-    if dt_damp < dt_spring {
-        StableDt {
-            dt_max: dt_damp,
-            explain: format!(
-                "explicit stability bound 2 m / (c + k_f + 2 sum kd) with m = {mass} kg, damping sum {damp_sum} kg/s"
-            ),
-        }
-    } else {
-        StableDt {
-            dt_max: dt_spring,
-            explain: format!(
-                "explicit stability bound {reach:.4} / omega_max, omega_max = sqrt(2 k_max / m) = {omega_max:.4e} rad/s with k_max = {k_max} N/m, m = {mass} kg"
-            ),
-        }
-    }
-}
-
-/// Collects the errors of one spec, with checks that name the field.
-#[derive(Debug, Default)]
-pub(crate) struct Checker {
-    pub(crate) errors: Vec<FieldError>,
-}
-
+/// The checks of single spec sections.
 impl Checker {
-    pub(crate) fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
-        self.errors.push(FieldError {
-            field: field.into(),
-            message: message.into(),
-        });
-    }
-
-    /// No error recorded at this field or below it.
-    fn ok_at(&self, field: &str) -> bool {
-        !self.errors.iter().any(|e| {
-            e.field == field
-                || e.field
-                    .strip_prefix(field)
-                    .is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
-        })
-    }
-
-    fn int_range(&mut self, field: &str, value: u64, lo: u64, hi: u64) {
-        if value < lo || value > hi {
-            self.fail(field, format!("must be between {lo} and {hi}, got {value}"));
-        }
-    }
-
-    pub(crate) fn positive(&mut self, field: &str, value: f64) {
-        if !value.is_finite() {
-            self.fail(field, format!("must be a finite number, got {value}"));
-        } else if value <= 0.0 {
-            self.fail(field, format!("must be greater than 0, got {value}"));
-        } else if value > MAX_MAGNITUDE {
-            self.fail(
-                field,
-                format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"),
-            );
-        }
-    }
-
-    pub(crate) fn non_negative(&mut self, field: &str, value: f64) {
-        if !value.is_finite() {
-            self.fail(field, format!("must be a finite number, got {value}"));
-        } else if value < 0.0 {
-            self.fail(field, format!("must be 0 or more, got {value}"));
-        } else if value > MAX_MAGNITUDE {
-            self.fail(
-                field,
-                format!("must be at most {MAX_MAGNITUDE:e}, got {value:e}"),
-            );
-        }
-    }
-
-    pub(crate) fn vector(&mut self, field: &str, value: [f64; 3]) {
-        for (axis, v) in value.iter().enumerate() {
-            if !v.is_finite() {
-                self.fail(
-                    format!("{field}[{axis}]"),
-                    format!("must be a finite number, got {v}"),
-                );
-            } else if v.abs() > MAX_MAGNITUDE {
-                self.fail(
-                    format!("{field}[{axis}]"),
-                    format!("must be within +-{MAX_MAGNITUDE:e}, got {v:e}"),
-                );
-            }
-        }
-    }
-
     fn gusts(&mut self, gs: &GustSpec, velocity: [f64; 3]) -> Option<Gusts> {
         let before = self.errors.len();
         if gs.every_steps == 0 {
@@ -873,18 +452,6 @@ impl Checker {
             step: Vector3::from(gs.step),
             max: Vector3::from(gs.max),
         })
-    }
-
-    /// A number in `(0, hi]`.
-    fn in_range(&mut self, field: &str, value: f64, hi: f64) {
-        if !value.is_finite() {
-            self.fail(field, format!("must be a finite number, got {value}"));
-        } else if value <= 0.0 || value > hi {
-            self.fail(
-                field,
-                format!("must be greater than 0 and at most {hi}, got {value}"),
-            );
-        }
     }
 
     fn strain_limit(&mut self, l: &StrainLimitSpec) -> Option<StrainLimit> {

@@ -4,6 +4,7 @@
 pub mod atomic;
 pub mod csv;
 pub mod frame_codec;
+pub mod json;
 pub mod xyz;
 
 use std::fmt::Write as _;

@@ -12,9 +12,9 @@ use serde::Deserialize;
 use serde_json::Value;
 
 use super::json::ApiJson;
-use super::solves::{Cancel, Refused, StopReason};
 use super::{ApiError, AppState};
 use crate::cloth::equilibrium::{DEFAULT_MAX_ITERATIONS, EquilibriumOptions};
+use crate::session::solves::{Cancel, Refused, StopReason};
 
 /// The body of `POST /api/v1/equilibrium`.
 #[derive(Debug, Deserialize)]

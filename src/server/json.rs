@@ -7,7 +7,7 @@ use axum::http::header::CONTENT_TYPE;
 use serde::de::DeserializeOwned;
 
 use super::ApiError;
-use crate::cloth::params::parse_json_allowing;
+use crate::io::json::parse_json_allowing;
 
 /// The body limit, for error messages (set by `server::app`).
 #[derive(Debug, Clone, Copy)]

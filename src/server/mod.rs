@@ -8,9 +8,9 @@ mod error;
 mod guard;
 mod json;
 pub mod listen;
+mod offload;
 pub mod replica;
 mod routes;
-pub mod solves;
 pub mod studies;
 mod ws;
 mod ws_close;
@@ -59,7 +59,7 @@ pub struct AppState {
     /// The peers' names and URLs (for requests that belong elsewhere).
     pub peers: Arc<replica::Peers>,
     /// Equilibrium solves running.
-    pub solves: Arc<solves::Solves>,
+    pub solves: Arc<crate::session::solves::Solves>,
     /// Open and refused connections.
     pub connections: Arc<listen::ConnectionStats>,
     /// Turns true when the server begins to shut down.
@@ -91,7 +91,9 @@ impl AppState {
             )),
             replica: Arc::new(config.replica.clone()),
             peers: Arc::new(replica::Peers::default()),
-            solves: Arc::new(solves::Solves::new(config.limits.max_equilibrium_solves)),
+            solves: Arc::new(crate::session::solves::Solves::new(
+                config.limits.max_equilibrium_solves,
+            )),
             connections: Arc::new(listen::ConnectionStats::default()),
             shutdown: rx,
         };

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::json::ApiJson;
+use super::offload::blocking;
 use super::replica::ReplicaView;
 use super::{ApiError, AppState, equilibrium_route, studies, ws};
 use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
@@ -286,20 +287,6 @@ async fn create_session(
     let registry = Arc::clone(&state.registry);
     let s = blocking(move || registry.create(req)).await??;
     Ok((StatusCode::CREATED, Json(view(&state, &s))))
-}
-
-/// Run blocking work (spawning threads, creating folders) off the async
-/// runtime; a task that could not finish is a 503.
-pub(super) async fn blocking<T: Send + 'static>(
-    f: impl FnOnce() -> T + Send + 'static,
-) -> Result<T, ApiError> {
-    tokio::task::spawn_blocking(f).await.map_err(|e| {
-        ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
-            "unavailable",
-            e.to_string(),
-        )
-    })
 }
 
 async fn get_session(

@@ -551,7 +551,7 @@ pub async fn create(State(state): State<AppState>, req: Request) -> Result<Respo
     let text = body_text(req, &state).await?;
     let body: CreateStudy = parse_body_allowing(&text, &["spec.vary"])?;
     let studies = Arc::clone(&state.studies);
-    let s = super::routes::blocking(move || studies.create(body)).await??;
+    let s = super::offload::blocking(move || studies.create(body)).await??;
     let location = format!("/api/v1/studies/{}", s.id);
     Ok((
         StatusCode::CREATED,

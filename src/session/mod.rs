@@ -8,6 +8,7 @@
 //! look up, insert or remove, never across an await or a blocking call.
 
 mod frame;
+pub mod solves;
 mod worker;
 
 use std::collections::HashMap;

@@ -14,8 +14,8 @@ use super::{
     Ack, Command, Control, CreateRequest, Event, Frame, Live, Mode, Session, SessionError, Status,
     lock,
 };
-use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation, Slicer};
 use crate::batch::run::{Recorder, RunStatus};
+use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation, Slicer};
 
 /// Control operations that may wait for a worker.
 const COMMAND_QUEUE: usize = 64;

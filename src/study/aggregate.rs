@@ -3,8 +3,8 @@
 
 use super::runner::RunResult;
 use super::study_spec::Plan;
-use crate::cloth::Observables;
 use crate::batch::run::RunStatus;
+use crate::cloth::Observables;
 
 /// Mean, sample standard deviation, extremes and count of some values
 /// (non-finite and missing values left out).

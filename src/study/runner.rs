@@ -17,9 +17,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::study_spec::{Edge, Plan, Point, with_pins};
+use crate::batch::run::RunStatus;
 use crate::cloth::slice::advance_while;
 use crate::cloth::{Observer, Params, RestDetector, Simulation, Slicer};
-use crate::batch::run::RunStatus;
 
 /// How far a run got, for progress reports and cancellation.
 #[derive(Debug, Default)]

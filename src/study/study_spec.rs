@@ -229,7 +229,7 @@ fn fail(errors: Vec<FieldError>) -> SpecError {
 
 /// Parse a study from JSON text (errors name the field, as for cloth specs).
 pub fn parse(text: &str) -> Result<StudySpec, SpecError> {
-    crate::cloth::params::parse_json_allowing(text, "study", &["vary"])
+    crate::io::json::parse_json_allowing(text, "study", &["vary"])
 }
 
 /// The values of one `vary` entry.

@@ -3,7 +3,9 @@
 //!
 //! | concept | file |
 //! |---|---|
-//! | spec fields and their validation | `spec.rs` |
+//! | spec fields (JSON) | `spec.rs` |
+//! | their validation into checked options | `contact_check.rs` |
+//! | the checked options `Params` carries | `contact_params.rs` |
 //! | plane, sphere, box, capsule; projection and Coulomb friction | `obstacles.rs` |
 //! | spatial hash, repulsion `U_repel`, minimum-distance safety net | `selfcollide.rs` |
 //!
@@ -15,6 +17,8 @@
 //! an integrator with history can make its next step from the corrected
 //! state (`Integrator::after_contact`).
 
+pub mod contact_check;
+pub mod contact_params;
 pub mod obstacles;
 pub mod selfcollide;
 pub mod spec;
@@ -23,27 +27,9 @@ use nalgebra::Vector3;
 
 use super::mesh::Mesh;
 use super::state::State;
+pub use contact_params::{ContactParams, MIN_DISTANCE_FRACTION, SelfCollisionParams};
 use obstacles::Obstacle;
-use selfcollide::{SelfCollision, SelfCollisionParams};
-
-/// The safety net keeps pairs at least this fraction of the self-collision
-/// thickness apart.
-pub const MIN_DISTANCE_FRACTION: f64 = 0.6;
-
-/// Checked contact options (part of `Params`).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct ContactParams {
-    pub obstacles: Vec<Obstacle>,
-    /// Off when `None`.
-    pub self_collision: Option<SelfCollisionParams>,
-}
-
-impl ContactParams {
-    /// Whether any contact is to be resolved.
-    pub fn is_active(&self) -> bool {
-        !self.obstacles.is_empty() || self.self_collision.is_some()
-    }
-}
+use selfcollide::SelfCollision;
 
 /// The particles a stage changed this step, each once, in the order first
 /// changed (flags and list are reused between steps).

@@ -35,23 +35,13 @@ use std::time::Instant;
 use nalgebra::Vector3;
 
 use super::Touched;
+use super::contact_params::SelfCollisionParams;
 use crate::cloth::mesh::Mesh;
 use crate::cloth::state::State;
 
 /// Most sweeps of the safety net per step (it stops at a sweep that moves
 /// nothing): a push can bring a particle too close to a third one.
 const SAFETY_SWEEPS: usize = 4;
-
-/// Checked self-collision parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SelfCollisionParams {
-    /// Repulsion range h, m.
-    pub thickness: f64,
-    /// Repulsion stiffness k, N/m.
-    pub stiffness: f64,
-    /// Pairs are pushed apart to at least this distance, m.
-    pub min_distance: f64,
-}
 
 /// Time spent in the hash, summed over steps.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
