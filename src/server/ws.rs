@@ -459,22 +459,51 @@ async fn send_frame(out: &mut Outbox, frame: &Frame, sub: &Subscription) -> Resu
     if sub.strain {
         fields |= frame_codec::STRAIN_ENERGY;
     }
-    if fields != 0 {
-        let bytes = frame_codec::encode(
-            frame.step,
-            frame.time,
-            &frame.positions,
-            &frame.strain_energy,
-            fields,
-        );
-        out.send(Message::Binary(bytes.into())).await?;
+    if let Some(binary) = binary_frame(frame, fields) {
+        out.send(binary).await?;
     }
     if sub.observables {
-        let mut v = serde_json::to_value(frame.observables).unwrap_or(Value::Null);
-        v["type"] = json!("observables");
-        out.send(text(&v)).await?;
+        out.send(observables_message(frame)).await?;
     }
     Ok(())
+}
+
+/// Both fields of the binary frame: the default subscription's.
+const BOTH_FIELDS: u16 = frame_codec::POSITIONS | frame_codec::STRAIN_ENERGY;
+
+/// The binary message of `frame` with `fields`, none for no field. With
+/// both fields it is the frame the simulation thread encoded, shared by
+/// every such client (`Bytes` are counted references, not copies); with
+/// one field it is encoded for this client.
+fn binary_frame(frame: &Frame, fields: u16) -> Option<Message> {
+    match fields {
+        0 => None,
+        BOTH_FIELDS => Some(Message::Binary(frame.encoded.clone())),
+        _ => Some(Message::Binary(
+            frame_codec::encode(
+                frame.step,
+                frame.time,
+                &frame.positions,
+                &frame.strain_energy,
+                fields,
+            )
+            .into(),
+        )),
+    }
+}
+
+/// The `observables` message, encoded once on the simulation thread and
+/// shared by every client.
+fn observables_message(frame: &Frame) -> Message {
+    match Utf8Bytes::try_from(frame.observables_json.clone()) {
+        Ok(t) => Message::Text(t),
+        // Not reached: the text was made from a `String`.
+        Err(_) => {
+            let mut v = serde_json::to_value(frame.observables).unwrap_or(Value::Null);
+            v["type"] = json!("observables");
+            text(&v)
+        }
+    }
 }
 
 async fn handle_text(session: &Session, sub: &mut Subscription, t: &str) -> Option<Message> {
@@ -546,5 +575,96 @@ async fn handle_text(session: &Session, sub: &mut Subscription, t: &str) -> Opti
                 Err(e) => Some(error_message(&ApiError::from(e), id.as_ref())),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloth::Observables;
+
+    fn frame() -> Frame {
+        let o = Observables {
+            step: 42,
+            time: 0.125,
+            kinetic: 1.5,
+            elastic: 0.25,
+            gravitational: -2.0,
+            mechanical: -0.25,
+            dissipated_drag: 0.0,
+            dissipated_damper: 0.0,
+            wind_work: 0.0,
+            dissipated_limit: 0.0,
+            dissipated_tearing: 0.0,
+            energy_balance: 0.0,
+            mean_separation: 0.1,
+            max_strain: 0.0,
+            strain_p95: 0.0,
+            broken_springs: 0,
+            cg_iterations: 0,
+            force_internal: [0.0; 3],
+            force_external: [0.0; 3],
+            force_net: [0.0; 3],
+            pin_reaction: [0.0; 3],
+            wind_velocity: [0.0; 3],
+            repulsion: 0.0,
+            dissipated_contact: 0.0,
+            contacts: 0,
+            self_pairs: 0,
+        };
+        Frame::new(7, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], vec![0.5, 0.25], o)
+    }
+
+    fn binary(m: Option<Message>) -> Bytes {
+        match m {
+            Some(Message::Binary(b)) => b,
+            other => panic!("expected a binary message, got {other:?}"),
+        }
+    }
+
+    /// Clients with both fields (the default) are sent the bytes encoded
+    /// on the simulation thread, not a copy; one field gets its own frame.
+    #[test]
+    fn the_default_subscription_shares_the_encoded_frame() {
+        let f = frame();
+        let a = binary(binary_frame(&f, BOTH_FIELDS));
+        let b = binary(binary_frame(&f, BOTH_FIELDS));
+        assert_eq!(a.as_ptr(), f.encoded.as_ptr(), "shared, not copied");
+        assert_eq!(b.as_ptr(), f.encoded.as_ptr(), "shared, not copied");
+        let both = frame_codec::decode(&a).expect("decodes");
+        assert_eq!((both.step, both.time, both.count), (42, 0.125, 2));
+        assert_eq!(both.positions.as_deref(), Some(&f.positions[..]));
+        assert_eq!(both.strain_energy.as_deref(), Some(&f.strain_energy[..]));
+
+        let p = binary(binary_frame(&f, frame_codec::POSITIONS));
+        assert_ne!(p.as_ptr(), f.encoded.as_ptr());
+        let p = frame_codec::decode(&p).expect("decodes");
+        assert_eq!(p.positions.as_deref(), Some(&f.positions[..]));
+        assert_eq!(p.strain_energy, None);
+        let s = binary(binary_frame(&f, frame_codec::STRAIN_ENERGY));
+        let s = frame_codec::decode(&s).expect("decodes");
+        assert_eq!(
+            (s.positions, s.strain_energy),
+            (None, Some(vec![0.5, 0.25]))
+        );
+        assert!(binary_frame(&f, 0).is_none());
+    }
+
+    /// The `observables` message is the text encoded once, shared.
+    #[test]
+    fn the_observables_message_is_shared() {
+        let f = frame();
+        let Message::Text(t) = observables_message(&f) else {
+            panic!("expected a text message");
+        };
+        assert_eq!(
+            t.as_ptr(),
+            f.observables_json.as_ptr(),
+            "shared, not copied"
+        );
+        let v: Value = serde_json::from_str(t.as_str()).expect("JSON");
+        assert_eq!(v["type"], "observables");
+        assert_eq!(v["step"], 42);
+        assert_eq!(v["kinetic"], 1.5);
     }
 }

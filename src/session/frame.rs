@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use crate::cloth::Observables;
+use crate::io::frame_codec;
 
 /// One recorded step, ready to encode for clients.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,11 +18,47 @@ pub struct Frame {
     /// Per-particle elastic energy, J.
     pub strain_energy: Vec<f32>,
     pub observables: Observables,
-    /// The binary frame with positions and strain energy, encoded once for
-    /// every client (`io::frame_codec`).
+    /// The binary frame with both fields (positions and strain energy),
+    /// encoded once on the simulation thread (`io::frame_codec`). Every
+    /// client whose subscription has both fields (the default) is sent
+    /// these same bytes, shared, not copied; only a client that subscribed
+    /// to one field alone gets a frame encoded for it (`server::ws`).
     pub encoded: bytes::Bytes,
-    /// The `observables` JSON message, encoded once for every client.
-    pub observables_json: String,
+    /// The `observables` JSON message (UTF-8 text), encoded once on the
+    /// simulation thread and sent, shared, to every client that subscribed
+    /// to observables.
+    pub observables_json: bytes::Bytes,
+}
+
+impl Frame {
+    /// The frame of one recorded step, with its binary frame (both fields)
+    /// and its `observables` message encoded once, here, for every client.
+    pub fn new(
+        seq: u64,
+        positions: Vec<f32>,
+        strain_energy: Vec<f32>,
+        observables: Observables,
+    ) -> Self {
+        let encoded = frame_codec::encode(
+            observables.step,
+            observables.time,
+            &positions,
+            &strain_energy,
+            frame_codec::POSITIONS | frame_codec::STRAIN_ENERGY,
+        );
+        let mut obs = serde_json::to_value(observables).unwrap_or(serde_json::Value::Null);
+        obs["type"] = serde_json::json!("observables");
+        Self {
+            seq,
+            step: observables.step,
+            time: observables.time,
+            positions,
+            strain_energy,
+            observables,
+            encoded: encoded.into(),
+            observables_json: obs.to_string().into(),
+        }
+    }
 }
 
 /// A session's lifecycle state.

@@ -355,25 +355,7 @@ impl Worker {
             positions.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
         }
         self.seq += 1;
-        let encoded = crate::io::frame_codec::encode(
-            o.step,
-            o.time,
-            &positions,
-            &strain,
-            crate::io::frame_codec::POSITIONS | crate::io::frame_codec::STRAIN_ENERGY,
-        );
-        let mut obs = serde_json::to_value(o).unwrap_or(serde_json::Value::Null);
-        obs["type"] = serde_json::json!("observables");
-        let frame = Frame {
-            seq: self.seq,
-            step: o.step,
-            time: o.time,
-            positions,
-            strain_energy: strain,
-            observables: o,
-            encoded: encoded.into(),
-            observables_json: obs.to_string(),
-        };
+        let frame = Frame::new(self.seq, positions, strain, o);
         {
             let mut l = lock(&self.live);
             l.step = o.step;
