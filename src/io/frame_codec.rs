@@ -56,7 +56,10 @@ pub struct Decoded {
     pub strain_energy: Option<Vec<f32>>,
 }
 
-/// Decode a frame; `Err` names what is wrong.
+/// Decode a frame; `Err` names what is wrong. A frame must be exactly as
+/// long as its fields make it, with no reserved bit set (`api/stream.md`);
+/// the viewer's decoder (`static/frame_codec.js`) takes and refuses the
+/// same frames (`tests/frame_fixture.rs`).
 pub fn decode(bytes: &[u8]) -> Result<Decoded, String> {
     if bytes.len() < HEADER_LEN {
         return Err(format!(
@@ -73,6 +76,9 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded, String> {
         return Err(format!("unknown frame version {version}"));
     }
     let fields = u16_at(6);
+    if fields & !(POSITIONS | STRAIN_ENERGY) != 0 {
+        return Err(format!("reserved field bits set: {fields:#06x}"));
+    }
     let mut b8 = [0u8; 8];
     b8.copy_from_slice(&bytes[8..16]);
     let step = u64::from_le_bytes(b8);
@@ -102,6 +108,12 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded, String> {
     } else {
         None
     };
+    if bytes.len() != at {
+        return Err(format!(
+            "frame of {} bytes is longer than its {at} bytes of header and fields",
+            bytes.len()
+        ));
+    }
     Ok(Decoded {
         step,
         time,
@@ -131,5 +143,11 @@ mod tests {
         }
         assert!(decode(&encode(1, 0.0, &pos, &strain, POSITIONS)[..30]).is_err());
         assert!(decode(b"nope").is_err());
+        let mut long = encode(1, 0.0, &pos, &strain, POSITIONS);
+        long.push(0);
+        assert!(decode(&long).is_err());
+        let mut reserved = encode(1, 0.0, &pos, &strain, POSITIONS);
+        reserved[6] |= 4;
+        assert!(decode(&reserved).is_err());
     }
 }
