@@ -61,7 +61,7 @@ export function afterFrame(f, priority = "user-blocking") {
 export class ClothView {
   // `element`: the view on the page, which takes the pointer and sets the
   // size; `canvas`: the WebGL canvas inside it, which covers the part of it
-  // a picture draws (gl.js, drawnRegion).
+  // a picture draws (region.js, drawnRegion).
   constructor(element, canvas) {
     this.canvas = canvas;
     this.showParticles = false;

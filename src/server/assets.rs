@@ -65,6 +65,36 @@ const FILES: &[(&str, &str, &[u8])] = &[
         "text/javascript; charset=utf-8",
         include_bytes!("../../static/presets.js"),
     ),
+    (
+        "api.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/api.js"),
+    ),
+    (
+        "stream.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/stream.js"),
+    ),
+    (
+        "frame_codec.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/frame_codec.js"),
+    ),
+    (
+        "controls.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/controls.js"),
+    ),
+    (
+        "drawing.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/drawing.js"),
+    ),
+    (
+        "region.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/region.js"),
+    ),
 ];
 
 fn serve(name: &str) -> Response {

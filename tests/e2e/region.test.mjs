@@ -1,4 +1,4 @@
-// The part of the view the 3D view's canvas covers (static/gl.js,
+// The part of the view the 3D view's canvas covers (static/region.js,
 // drawnRegion and regionView), checked without a browser: the rectangle
 // holds every particle with its margin and lies in the view, it keeps its
 // size while the cloth moves a little, and the rectangle's projection puts
@@ -8,7 +8,7 @@
 
 import { test } from "node:test";
 import assert from "node:assert/strict";
-import { drawnRegion, regionView, REGION_STEP } from "../../static/gl.js";
+import { drawnRegion, regionView, REGION_STEP } from "../../static/region.js";
 
 // Column-major perspective and look-at matrices (as render.js builds them).
 function perspective(fovy, aspect, near, far) {

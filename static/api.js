@@ -1,0 +1,35 @@
+// The REST client: calls of the server's HTTP API (api/openapi.yaml). A
+// failure is thrown as the server's JSON error, {code, message, field}, or
+// one made here in the same shape (`network`, `bad_response`, `http_NNN`).
+
+export async function api(method, path, body) {
+  const opts = { method, headers: {} };
+  if (body !== undefined) {
+    opts.headers["Content-Type"] = "application/json";
+    opts.body = JSON.stringify(body);
+  }
+  let res;
+  try {
+    res = await fetch(path, opts);
+  } catch (e) {
+    throw { code: "network", message: `cannot reach the server (${e.message})` };
+  }
+  const text = await res.text();
+  let json = null;
+  try {
+    json = text ? JSON.parse(text) : null;
+  } catch {
+    throw { code: "bad_response", message: `HTTP ${res.status}: ${text.slice(0, 200)}` };
+  }
+  if (!res.ok) throw (json && json.error) || { code: `http_${res.status}`, message: text };
+  return json;
+}
+
+export const sessionPath = (id) => `/api/v1/sessions/${encodeURIComponent(id)}`;
+
+// POST /api/v1/sessions: {spec, mode, speed, fps} -> the session.
+export const createSession = (body) => api("POST", "/api/v1/sessions", body);
+
+export const getSession = (id) => api("GET", sessionPath(id));
+
+export const deleteSession = (id) => api("DELETE", sessionPath(id));
