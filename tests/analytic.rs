@@ -1,4 +1,4 @@
-//! The checks of model.md section 10 that have closed-form answers, with
+//! The checks of docs/model.md section 10 that have closed-form answers, with
 //! tolerances from each integrator's order.
 
 mod common;

@@ -1,4 +1,4 @@
-//! The report's findings on its own set-ups (model.md section 7), shortened:
+//! The report's findings on its own set-ups (docs/model.md section 7), shortened:
 //! dt = 1e-4 s instead of 1e-5 s (ten times under the stability bound even
 //! at K = 100 000) and a fraction of a second of simulated time.
 

@@ -1,4 +1,4 @@
-//! Gusts: a seeded, symmetric-clamped random walk (model.md section 3).
+//! Gusts: a seeded, symmetric-clamped random walk (docs/model.md section 3).
 
 use nalgebra::Vector3;
 use telar::cloth::forces::gusts::GustWalk;

@@ -12,7 +12,7 @@ use telar::cloth::par::Split;
 use telar::cloth::spec::{Orientation, PinPreset};
 use telar::cloth::state::Field3;
 
-/// Forces from first principles: model.md section 2, summed per particle.
+/// Forces from first principles: docs/model.md section 2, summed per particle.
 fn reference_accelerations(p: &Params, mesh: &Mesh, x: &Field3, v: &Field3) -> Vec<Vector3<f64>> {
     let n = mesh.particles();
     let mut f: Vec<Vector3<f64>> = (0..n)

@@ -1,5 +1,5 @@
 //! The rest shape directly: minimise the total potential energy (the
-//! energy method of model.md section 8) instead of stepping to rest.
+//! energy method of docs/model.md section 8) instead of stepping to rest.
 //!
 //! ```text
 //! E(x) = sum over springs K (l - L0)^2 / 2  -  sum over free particles m g . (x - x0)
@@ -356,7 +356,7 @@ mod tests {
 
     #[test]
     fn a_hanging_chain_stretches_each_spring_by_the_weight_below_it() {
-        // model.md section 10: the spring with i particles below it is
+        // docs/model.md section 10: the spring with i particles below it is
         // stretched by i m g / K.
         let (n, k) = (6u32, 500.0);
         let p = chain(n, k);

@@ -1,4 +1,4 @@
-//! Observables (model.md section 5), computed at recorded steps.
+//! Observables (docs/model.md section 5), computed at recorded steps.
 //!
 //! These use the flat spring list, independent of the stepping kernel, so
 //! they also serve as its cross-check. Sums run in a fixed order, so the

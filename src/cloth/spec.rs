@@ -205,7 +205,7 @@ impl WindModelName {
     }
 }
 
-/// Random-walk gusts (model.md section 3).
+/// Random-walk gusts (docs/model.md section 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GustSpec {

@@ -1,4 +1,4 @@
-//! The report's four studies (model.md section 7) as named built-ins, each
+//! The report's four studies (docs/model.md section 7) as named built-ins, each
 //! with the check of the report's finding and the lines theory draws.
 //!
 //! Each comes at two scales: `Full`, the report's sizes, durations and run

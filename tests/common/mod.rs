@@ -25,7 +25,7 @@ pub fn with_method(mut s: ClothSpec, method: Method, dt: f64) -> ClothSpec {
     s
 }
 
-/// The report's set-ups (model.md section 7) at stiffness `k` on an
+/// The report's set-ups (docs/model.md section 7) at stiffness `k` on an
 /// `n x n` grid: two corners pinned with c = 0.99 (study 1), the top edge
 /// pinned with c = 0.5 and c = 1 (studies 2 and 3), three particles of the
 /// top edge pinned with c = 0.5 (study 4).

@@ -1,7 +1,7 @@
 //! Self-collision: particles that no spring joins repel once closer than a
 //! thickness `h`, found with a spatial hash rebuilt every step.
 //!
-//! The repulsion is the particle model's `U_repel` (model.md section 8;
+//! The repulsion is the particle model's `U_repel` (docs/model.md section 8;
 //! Breen, House et al.), written here as a pair potential that is zero from
 //! `h` on and grows quadratically inside it:
 //!

@@ -1,4 +1,4 @@
-//! Gusty wind: a seeded random walk of the fluid velocity (model.md section 3).
+//! Gusty wind: a seeded random walk of the fluid velocity (docs/model.md section 3).
 //!
 //! Before every step whose index is a positive multiple of `every_steps`,
 //! each component of `u` moves by `+step` or `-step` with equal odds,

@@ -1,4 +1,4 @@
-//! Forces on the particles (model.md section 2), one file per force.
+//! Forces on the particles (docs/model.md section 2), one file per force.
 //!
 //! [`ForceModel`] composes them row by row: gravity sets the row, drag, wind
 //! and the springs add to it, and the sum times `1/m` (zero for pinned

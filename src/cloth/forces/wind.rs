@@ -1,7 +1,7 @@
 //! Viscous fluid (the report's wind): `F = k_f [n . (u - v)] n`.
 //!
 //! `n` is the unit normal of the surface at the particle: the normalised sum
-//! of the unit normals of the triangles that touch it (model.md section 2).
+//! of the unit normals of the triangles that touch it (docs/model.md section 2).
 //! The force's sign does not depend on which way `n` points. A chain
 //! (`nx = 1` or `ny = 1`) has no triangles and so feels no wind.
 //! The wind does work `F . v` on the cloth; `observe` integrates it.

@@ -1,4 +1,4 @@
-//! Time integration (model.md section 4): one trait, one file per method.
+//! Time integration (docs/model.md section 4): one trait, one file per method.
 //!
 //! | method | file | order | force evaluations per step |
 //! |---|---|---|---|
