@@ -31,7 +31,7 @@ const vec3 = (c) => `vec3(${c.map((x) => x.toFixed(6)).join(", ")})`;
 // particle and per pixel lighting look alike once triangles are a few
 // pixels across, which is what dense meshes have at any ordinary zoom; and
 // in software WebGL the per-pixel shader takes about a third of a 64 x 64
-// cloth's drawing time (README, "Drawing rate").
+// cloth's drawing time (docs/viewer.md, "Drawing rate").
 export const DENSE_TRIANGLES = 2048;
 
 // The simplified mesh puts every particle within this many pixels of where

@@ -3,7 +3,7 @@
 //
 // A software rasteriser (SwiftShader, in a browser without a GPU) spends
 // much of a dense cloth's drawing time per triangle rather than per pixel
-// (README, "Drawing rate"). Most of a cloth is smooth at any one moment, and
+// (docs/viewer.md, "Drawing rate"). Most of a cloth is smooth at any one moment, and
 // there a few large triangles draw the same picture as many small ones.
 //
 // The grid's cells (a cell is the square between four neighbouring

@@ -8,7 +8,7 @@
 // software compositing (no GPU) a flipped copy cannot be a plain row copy:
 // it goes through the general resampling path, which measured 1.5-2 ms a
 // picture at 1024 x 768 against 0.3-0.4 ms for the plain copy that the
-// double flip allows (README, "Drawing rate"). Drawn upside down, the
+// double flip allows (docs/viewer.md, "Drawing rate"). Drawn upside down, the
 // CSS flip cancels the compositor's, and the picture is the same.
 // `vp` (column major) seen through the flip: clip-space y negated.
 export function flipY(vp) {

@@ -30,7 +30,7 @@ pub struct StudyArgs {
     /// separation-vs-k and rest-time-vs-support step at the report's 1e-5 s,
     /// whose findings change at larger steps; the other two and every
     /// --quick version at 1e-4 s, where their numbers are those of 1e-5 s:
-    /// see the README).
+    /// see docs/studies.md).
     #[arg(long)]
     pub dt: Option<f64>,
     /// Integrator for every run, in place of the study's own (for example

@@ -1,7 +1,7 @@
 //! Validation: a [`ClothSpec`] becomes typed [`Params`] or a [`SpecError`]
 //! naming each offending field path, the value and the rule.
 //!
-//! Limits are explicit constants so that the CLI, the server and the README
+//! Limits are explicit constants so that the CLI, the server and `docs/spec.md`
 //! all say the same thing.
 
 use nalgebra::Vector3;

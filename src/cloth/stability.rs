@@ -13,7 +13,7 @@ pub struct StableDt {
     pub explain: String,
 }
 
-/// Stability bound of an explicit integrator (model.md section 4).
+/// Stability bound of an explicit integrator (`docs/model.md` section 4).
 ///
 /// `k_max` is the largest stiffness sum at a particle; by Gershgorin the
 /// stiffness matrix's largest eigenvalue over `m` is at most

@@ -1,4 +1,4 @@
-//! The report's four studies (model.md section 7) as named built-ins, each
+//! The report's four studies (docs/model.md section 7) as named built-ins, each
 //! with the check of the report's finding and the lines theory draws.
 //!
 //! Each comes at two scales: `Full`, the report's sizes, durations and run
@@ -7,7 +7,7 @@
 //! steps at 1e-5 s: at these stiffnesses Beeman is then far inside its
 //! limit (`omega_max dt` at most 0.13, for K = 100 000, against sqrt 3),
 //! and the damping and forces studies give the same numbers at both steps
-//! (the README compares them). The full separation and support studies
+//! (`docs/studies.md` compares them). The full separation and support studies
 //! keep the report's 1e-5 s, where some of their numbers do depend on the
 //! step (see [`separation_spec`] and [`rest_spec`]). `--dt` sets any step.
 
