@@ -223,3 +223,40 @@ async fn a_tear_reaches_the_stream_and_frames_keep_coming_until_a_reset_mends_it
         }
     }
 }
+
+/// `examples/tear.json` (a curtain hung by its top edge that breaks at 40%
+/// strain) hangs whole under its own weight, released from rest with its
+/// overshoot, and tears when a bottom corner is pulled down, as
+/// `docs/spec.md` says: drag a corner to tear it.
+#[test]
+fn the_tear_example_hangs_whole_and_tears_only_when_pulled() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tear.json"))
+        .expect("examples/tear.json");
+    let (spec, params) = telar::io::json::spec_and_params(&text).expect("a valid example");
+    let dt = spec.integrator.dt;
+    let mut sim = telar::cloth::Simulation::new(params, 1);
+    let mut worst = 0.0f64;
+    for _ in 0..40 {
+        sim.advance((0.1 / dt).round() as u64).expect("hangs");
+        worst = worst.max(sim.observe().max_strain);
+    }
+    eprintln!("largest strain while hanging: {worst:.3}");
+    assert_eq!(sim.broken_springs(), 0, "4 s of hanging break nothing");
+    assert!(
+        worst < 0.4,
+        "largest strain {worst} stays under the tearing strain"
+    );
+    // Pull a bottom corner (the lowest particle, leftmost) 1 m down.
+    let x = &sim.state().x;
+    let corner = (0..sim.mesh().particles())
+        .min_by(|&a, &b| {
+            let (pa, pb) = (x.get(a), x.get(b));
+            (pa.y, pa.x).partial_cmp(&(pb.y, pb.x)).expect("finite")
+        })
+        .expect("particles");
+    let target = sim.state().x.get(corner) + Vector3::new(0.0, -1.0, 0.0);
+    sim.drag(corner, target);
+    sim.advance((2.0 / dt).round() as u64)
+        .expect("tears without diverging");
+    assert!(sim.broken_springs() > 0, "the pull tears it");
+}
