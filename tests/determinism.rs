@@ -132,3 +132,85 @@ fn slices_of_any_length_give_the_bits_of_one_advance() {
         }
     }
 }
+
+/// The features beyond the report keep the contract on a grid that splits
+/// (80 x 60 = 4800 particles): tearing with the strain limit under an
+/// aerodynamic wind, and obstacles with friction and self-collision, give
+/// the same bits on one and two threads, and each feature really acts.
+#[test]
+fn tearing_strain_limit_aero_and_contact_are_bit_identical_on_two_threads() {
+    use serde_json::json;
+    let torn: telar::cloth::ClothSpec = serde_json::from_value(json!({
+        "version": 1,
+        "grid": { "nx": 80, "ny": 60, "spacing": 0.02, "orientation": "vertical" },
+        "particle_mass": 0.01,
+        "springs": { "topology": 12, "stiffness": 200 },
+        "gravity": [0, -9.8, 0],
+        "damping": 0.01,
+        "wind": { "model": "aerodynamic", "velocity": [6, 0, 1], "air_density": 1.2,
+                  "drag_coefficient": 1.0, "lift_coefficient": 1.0 },
+        "strain_limit": { "structural": 0.1, "shear": 0.1, "bend": 0.1, "iterations": 5 },
+        "tearing": { "strain": 0.3 },
+        "pins": { "preset": "left_edge" },
+        "integrator": { "method": "beeman", "dt": 5e-4 }
+    }))
+    .expect("spec");
+    let draped: telar::cloth::ClothSpec = serde_json::from_value(json!({
+        "version": 1,
+        "grid": { "nx": 80, "ny": 60, "spacing": 0.02, "orientation": "horizontal" },
+        "particle_mass": 0.01,
+        "springs": { "topology": 8, "stiffness": 500 },
+        "gravity": [0, -9.8, 0],
+        "damping": 0.01,
+        "obstacles": [
+            { "shape": "sphere", "center": [0.8, -0.3, 0.6], "radius": 0.25, "thickness": 0.01, "friction": 0.4 },
+            { "shape": "plane", "point": [0, -0.05, 0], "normal": [0, 1, 0], "thickness": 0.01, "friction": 0.6 }
+        ],
+        "self_collision": { "thickness": 0.015, "stiffness": 500 },
+        "pins": { "preset": "none" },
+        "integrator": { "method": "beeman", "dt": 5e-4 }
+    }))
+    .expect("spec");
+    for (name, spec) in [("torn", torn), ("draped", draped)] {
+        let (mut one, mut two) = (sim(&spec, 1), sim(&spec, 2));
+        assert_eq!(
+            two.threads(),
+            2,
+            "{name}: the grid is large enough to split"
+        );
+        if name == "torn" {
+            // Pull the right edge far to the right.
+            let n = spec.grid.nx as usize;
+            for s in [&mut one, &mut two] {
+                for j in 0..spec.grid.ny as usize {
+                    let p = j * n + n - 1;
+                    let target = s.state().x.get(p) + nalgebra::Vector3::new(1.5, 0.0, 0.0);
+                    s.drag(p, target);
+                }
+            }
+        }
+        for _ in 0..4 {
+            one.advance(60).expect("one thread");
+            two.advance(60).expect("two threads");
+            assert_eq!(bits(&one), bits(&two), "{name}: one and two threads agree");
+        }
+        if name == "torn" {
+            assert!(one.broken_springs() > 0, "the cloth tore");
+        } else {
+            // 0.12 s of fall: the cloth (from y = 0) has reached the plane
+            // at y = -0.05 and is held on it, not through it.
+            let x = &one.state().x;
+            let lowest = (0..one.mesh().particles())
+                .map(|p| x.get(p).y)
+                .fold(f64::MAX, f64::min);
+            assert!(
+                lowest > -0.05 - 0.011,
+                "held by the plane: lowest y = {lowest}"
+            );
+            assert!(
+                lowest < -0.03,
+                "the cloth has reached the plane: lowest y = {lowest}"
+            );
+        }
+    }
+}

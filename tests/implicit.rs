@@ -146,11 +146,13 @@ fn implicit_euler_and_the_rest_shape_solver_settle_where_beeman_does() {
     assert!((eq.energy.total - e_beeman).abs() < 1e-6 * e_beeman.abs());
 }
 
+/// Run to run (one and two threads on a grid that splits are in
+/// `tests/determinism.rs`, for every integrator).
 #[test]
-fn implicit_runs_are_deterministic() {
+fn implicit_runs_are_deterministic_run_to_run() {
     let s = with_method(small_hanging(), Method::ImplicitEuler, 1e-2);
     let mut a = sim(&s, 1);
-    let mut b = sim(&s, 2);
+    let mut b = sim(&s, 1);
     a.advance(50).expect("stable");
     b.advance(50).expect("stable");
     assert_eq!(a.state(), b.state());

@@ -21,7 +21,12 @@ const PULL: f64 = 1.0;
 /// An 8 x 8 flat cloth without gravity, its left edge pinned, breaking at
 /// 30% strain; its right edge is then dragged away.
 fn tearable() -> ClothSpec {
-    let mut s = blank(N, N, Orientation::Horizontal);
+    tearable_of(N)
+}
+
+/// [`tearable`] with `n` x `n` particles.
+fn tearable_of(n: u32) -> ClothSpec {
+    let mut s = blank(n, n, Orientation::Horizontal);
     s.springs.stiffness = 1000.0;
     s.damping = 1.0;
     s.pins.preset = PinPreset::LeftEdge;
@@ -93,13 +98,16 @@ fn reference(sim: &telar::cloth::Simulation) -> Field3 {
     a
 }
 
+/// On a grid that splits across threads (70 x 70 = 4900 particles).
 #[test]
-fn broken_springs_pull_no_more_on_any_number_of_threads() {
-    let mut s = tearable();
+fn broken_springs_pull_no_more_on_one_or_two_threads() {
+    const BIG: u32 = 70;
+    let mut s = tearable_of(BIG);
     s.damping = 0.0;
     for threads in [1, 2] {
         let mut sim = sim(&s, threads);
-        let n = N as usize;
+        assert_eq!(sim.threads(), threads, "the grid splits");
+        let n = BIG as usize;
         for j in 0..n {
             let p = j * n + n - 1;
             sim.drag(p, sim.state().x.get(p) + Vector3::new(PULL, 0.0, 0.0));
