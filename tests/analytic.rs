@@ -144,8 +144,9 @@ fn a_damped_free_fall_follows_the_closed_form_at_each_methods_order() {
     }
 }
 
+/// `docs/model.md` states the drift as 3e-11; asserted within ten times it.
 #[test]
-fn without_damping_beeman_keeps_the_total_energy_to_one_part_in_a_million() {
+fn without_damping_beeman_keeps_the_total_energy_to_3e_10_of_its_scale() {
     let mut s = blank(5, 5, Orientation::Vertical);
     s.gravity = [0.0, -9.8, 0.0];
     s.springs.stiffness = 10_000.0;
@@ -163,14 +164,19 @@ fn without_damping_beeman_keeps_the_total_energy_to_one_part_in_a_million() {
     let drift = worst / scale;
     eprintln!("undamped drift {drift:e} of {scale} J");
     assert!(
-        drift < 1e-6,
+        drift < 3e-10,
         "energy drift {drift:e} of {scale} J over 1e5 steps"
     );
 }
 
 #[test]
+/// Within ten times the imbalance `docs/model.md` states for each method.
 fn with_damping_and_wind_the_energy_books_balance() {
-    for method in [Method::Beeman, Method::VelocityVerlet, Method::Rk4] {
+    for (method, stated) in [
+        (Method::Beeman, 4e-8),
+        (Method::VelocityVerlet, 4e-7),
+        (Method::Rk4, 5e-5),
+    ] {
         let mut s = blank(6, 6, Orientation::Vertical);
         s.gravity = [0.0, -9.8, 0.0];
         s.damping = 0.5;
@@ -201,8 +207,8 @@ fn with_damping_and_wind_the_energy_books_balance() {
         assert!(o.wind_work.abs() > 0.1 && o.dissipated_drag > 0.1 && o.dissipated_damper > 0.0);
         eprintln!("balance {method:?}: {:e}", worst / scale);
         assert!(
-            worst / scale < 1e-4,
-            "{method:?}: imbalance {worst:e} J of {scale} J"
+            worst / scale < 10.0 * stated,
+            "{method:?}: imbalance {worst:e} J of {scale} J (stated: {stated:e} of it)"
         );
     }
 }

@@ -343,6 +343,17 @@ async fn a_client_that_stops_reading_slows_neither_the_session_nor_the_other_cli
     let _ = read_rate(&mut reader, 0.5).await;
     // 30 frames a second at half speed, as asked.
     let (alone, f0, _) = best_rates(&mut reader, &client, &url, (30.0, 0.5)).await;
+    // It holds its pace: within 20% of what was asked, the best of three
+    // windows (load elsewhere only slows a window; a session stuck at
+    // 5 fps, or at half its speed, fails).
+    assert!(
+        (24.0..=33.0).contains(&alone),
+        "{alone:.1} frames/s, asked for 30"
+    );
+    assert!(
+        (0.4..=0.55).contains(&f0),
+        "realtime factor {f0}, asked for 0.5"
+    );
 
     // A second client connects and never reads.
     let rss_before = resident_bytes();
