@@ -661,7 +661,7 @@ paths:
                   value:
                     error:
                       code: invalid_value
-                      message: "velocity[0]: must be finite and within +-1e4 m/s, got 20000"
+                      message: "velocity[0]: must be within +-1e9, got 2e10"
                       field: velocity[0]
                 invalid_body:
                   summary: A velocity with two components
@@ -2219,13 +2219,13 @@ components:
         velocity:
           allOf:
             - $ref: '#/components/schemas/Vec3'
-          description: New fluid velocity `u`, m/s; each component finite and within ±1e4.
+          description: New fluid velocity `u`, m/s; each component finite and within ±1e9, as the spec's `wind.velocity`.
           example: [3.0, 0.0, 0.5]
         viscosity:
           type: number
-          description: New viscosity `k_f`, kg/s; 0 to 1e6. 0 turns the wind force off.
+          description: New viscosity `k_f`, kg/s; 0 to 1e9, as the spec's `wind.viscosity`, and, for an explicit integrator, small enough that the session's step stays stable (`dt < 2 m / (c + k_f + 2 kd_max)`, `docs/model.md` section 4; past it 422 naming `viscosity`). 0 turns the wind force off.
           minimum: 0
-          maximum: 1000000
+          maximum: 1000000000
           example: 0.5
         gusts:
           type: boolean

@@ -845,11 +845,21 @@ async fn bad_requests_get_clear_errors_and_never_a_server_error() {
     )
     .await;
     p.check(
-        "wind faster than allowed",
+        "wind faster than a spec allows",
         p.http
             .put(p.url(&format!("{sa}/wind")))
-            .json(&json!({ "velocity": [0, 0, 1e5] })),
+            .json(&json!({ "velocity": [0, 0, 1e10] })),
         want(422, "invalid_value").field("velocity[2]"),
+    )
+    .await;
+    p.check(
+        "wind viscous enough to make the step unstable",
+        p.http
+            .put(p.url(&format!("{sa}/wind")))
+            .json(&json!({ "viscosity": 1e5 })),
+        want(422, "invalid_value")
+            .field("viscosity")
+            .mentions(&["unstable", "dt"]),
     )
     .await;
     p.check(

@@ -15,6 +15,7 @@ use super::{
     lock,
 };
 use crate::batch::run::{Recorder, RunStatus};
+use crate::cloth::checker::Checker;
 use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation, Slicer};
 
 /// Control operations that may wait for a worker.
@@ -472,22 +473,7 @@ impl Worker {
                 viscosity,
                 gusts,
             } => {
-                for (axis, v) in velocity.iter().flatten().enumerate() {
-                    if !v.is_finite() || v.abs() > 1e4 {
-                        return Err(SessionError::Invalid {
-                            field: format!("velocity[{axis}]"),
-                            message: format!("must be finite and within +-1e4 m/s, got {v}"),
-                        });
-                    }
-                }
-                if let Some(k) = viscosity
-                    && !(k.is_finite() && (0.0..=1e6).contains(&k))
-                {
-                    return Err(SessionError::Invalid {
-                        field: "viscosity".into(),
-                        message: format!("must be between 0 and 1e6 kg/s, got {k}"),
-                    });
-                }
+                self.check_wind(velocity, viscosity)?;
                 if self.sim.forces().aero.is_some() && viscosity.is_some_and(|k| k > 0.0) {
                     return Err(SessionError::Invalid {
                         field: "viscosity".into(),
@@ -523,6 +509,45 @@ impl Worker {
             }
         }
         Ok(())
+    }
+
+    /// A live wind change under the spec's own rules: the same bounds as
+    /// `wind.velocity` and `wind.viscosity`, and, for an explicit method,
+    /// a viscosity under which the session's step stays stable.
+    fn check_wind(
+        &self,
+        velocity: Option<[f64; 3]>,
+        viscosity: Option<f64>,
+    ) -> Result<(), SessionError> {
+        let mut c = Checker::default();
+        if let Some(v) = velocity {
+            c.vector("velocity", v);
+        }
+        if let Some(k) = viscosity {
+            c.non_negative("viscosity", k);
+            if c.errors.is_empty() {
+                let mut p = self.params.clone();
+                p.viscosity = k;
+                let bound = p.stable_dt();
+                if self.params.dt > bound.dt_max {
+                    c.fail(
+                        "viscosity",
+                        format!(
+                            "{k} kg/s would make this session's step dt = {} s unstable \
+                             (it must stay under {:.3e} s: {})",
+                            self.params.dt, bound.dt_max, bound.explain
+                        ),
+                    );
+                }
+            }
+        }
+        match c.errors.into_iter().next() {
+            Some(e) => Err(SessionError::Invalid {
+                field: e.field,
+                message: e.message,
+            }),
+            None => Ok(()),
+        }
     }
 
     /// Tell clients the triangles left after a tear (or a reset).
