@@ -20,6 +20,7 @@ pub mod stability;
 pub mod state;
 pub mod strain_limit;
 pub mod tearing;
+mod validate;
 
 pub use observe::{Observables, Observer, RestDetector};
 pub use params::{Params, SpecError};
