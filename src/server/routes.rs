@@ -12,14 +12,16 @@ use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{MethodRouter, delete, get, post, put};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use serde_json::{Value, json};
 
 use super::json::ApiJson;
 use super::offload::blocking;
 use super::replica::ReplicaView;
 use super::{ApiError, AppState, equilibrium_route, studies, ws};
-use crate::session::{Ack, Control, CreateRequest, Live, Mode, Session, Status};
+use crate::session::{
+    Ack, Control, CreateRequest, DragTo, GridPoint, Live, Mode, Session, Status, WindChange,
+};
 
 /// Every route: method, path, handler. The router is built from this table.
 pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
@@ -349,45 +351,20 @@ async fn reset(
     control(&state, &id, Control::Reset).await
 }
 
-/// Body of `PUT .../wind`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WindBody {
-    #[serde(default)]
-    velocity: Option<[f64; 3]>,
-    #[serde(default)]
-    viscosity: Option<f64>,
-    #[serde(default)]
-    gusts: Option<bool>,
-}
-
 async fn wind(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    ApiJson(b): ApiJson<WindBody>,
+    ApiJson(b): ApiJson<WindChange>,
 ) -> Result<Json<Ack>, ApiError> {
-    let c = Control::Wind {
-        velocity: b.velocity,
-        viscosity: b.viscosity,
-        gusts: b.gusts,
-    };
-    control(&state, &id, c).await
-}
-
-/// Body of `POST .../pins`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PinBody {
-    i: u32,
-    j: u32,
+    control(&state, &id, Control::Wind(b)).await
 }
 
 async fn pin(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    ApiJson(b): ApiJson<PinBody>,
+    ApiJson(b): ApiJson<GridPoint>,
 ) -> Result<Json<Ack>, ApiError> {
-    control(&state, &id, Control::Pin { i: b.i, j: b.j }).await
+    control(&state, &id, Control::Pin(b)).await
 }
 
 fn grid_index(i: &str, j: &str) -> Result<(u32, u32), ApiError> {
@@ -409,33 +386,15 @@ async fn unpin(
     Path((id, i, j)): Path<(String, String, String)>,
 ) -> Result<Json<Ack>, ApiError> {
     let (i, j) = grid_index(&i, &j)?;
-    control(&state, &id, Control::Unpin { i, j }).await
-}
-
-/// Body of `POST .../drag`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DragBody {
-    i: u32,
-    j: u32,
-    target: [f64; 3],
+    control(&state, &id, Control::Unpin(GridPoint { i, j })).await
 }
 
 async fn drag(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    ApiJson(b): ApiJson<DragBody>,
+    ApiJson(b): ApiJson<DragTo>,
 ) -> Result<Json<Ack>, ApiError> {
-    control(
-        &state,
-        &id,
-        Control::Drag {
-            i: b.i,
-            j: b.j,
-            target: b.target,
-        },
-    )
-    .await
+    control(&state, &id, Control::Drag(b)).await
 }
 
 async fn release(
@@ -443,7 +402,7 @@ async fn release(
     Path((id, i, j)): Path<(String, String, String)>,
 ) -> Result<Json<Ack>, ApiError> {
     let (i, j) = grid_index(&i, &j)?;
-    control(&state, &id, Control::Release { i, j }).await
+    control(&state, &id, Control::Release(GridPoint { i, j })).await
 }
 
 async fn frame(

@@ -143,40 +143,50 @@ fn one_thread() -> usize {
     1
 }
 
-/// A live control operation, applied between steps.
+/// A change of the wind: any of its velocity (m/s), viscosity (kg/s) and
+/// gusts on or off (`PUT .../wind` and the stream's `wind` operation).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindChange {
+    #[serde(default)]
+    pub velocity: Option<[f64; 3]>,
+    #[serde(default)]
+    pub viscosity: Option<f64>,
+    #[serde(default)]
+    pub gusts: Option<bool>,
+}
+
+/// A particle by its grid indices (pin, unpin, release).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridPoint {
+    pub i: u32,
+    pub j: u32,
+}
+
+/// Pull particle (i, j) toward `target` (m) until released.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DragTo {
+    pub i: u32,
+    pub j: u32,
+    pub target: [f64; 3],
+}
+
+/// A live control operation, applied between steps. REST routes and the
+/// stream build the same values, and the worker checks them in one place
+/// (by the spec's own rules).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "op", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Control {
     Pause,
     Resume,
     Reset,
-    /// Change any of the wind's velocity (m/s), viscosity (kg/s), gusts on/off.
-    Wind {
-        #[serde(default)]
-        velocity: Option<[f64; 3]>,
-        #[serde(default)]
-        viscosity: Option<f64>,
-        #[serde(default)]
-        gusts: Option<bool>,
-    },
-    Pin {
-        i: u32,
-        j: u32,
-    },
-    Unpin {
-        i: u32,
-        j: u32,
-    },
-    /// Pull particle (i, j) toward `target` (m) until released.
-    Drag {
-        i: u32,
-        j: u32,
-        target: [f64; 3],
-    },
-    Release {
-        i: u32,
-        j: u32,
-    },
+    Wind(WindChange),
+    Pin(GridPoint),
+    Unpin(GridPoint),
+    Drag(DragTo),
+    Release(GridPoint),
 }
 
 impl Control {
@@ -186,11 +196,11 @@ impl Control {
             Control::Pause => "pause",
             Control::Resume => "resume",
             Control::Reset => "reset",
-            Control::Wind { .. } => "wind",
-            Control::Pin { .. } => "pin",
-            Control::Unpin { .. } => "unpin",
-            Control::Drag { .. } => "drag",
-            Control::Release { .. } => "release",
+            Control::Wind(_) => "wind",
+            Control::Pin(_) => "pin",
+            Control::Unpin(_) => "unpin",
+            Control::Drag(_) => "drag",
+            Control::Release(_) => "release",
         }
     }
 }

@@ -11,8 +11,8 @@ use nalgebra::Vector3;
 use tokio::sync::{broadcast, watch};
 
 use super::{
-    Ack, Command, Control, CreateRequest, Event, Frame, Live, Mode, Session, SessionError, Status,
-    lock,
+    Ack, Command, Control, CreateRequest, DragTo, Event, Frame, GridPoint, Live, Mode, Session,
+    SessionError, Status, WindChange, lock,
 };
 use crate::batch::run::{Recorder, RunStatus};
 use crate::cloth::checker::Checker;
@@ -468,11 +468,11 @@ impl Worker {
                 self.publish_pins();
                 self.publish();
             }
-            Control::Wind {
+            Control::Wind(WindChange {
                 velocity,
                 viscosity,
                 gusts,
-            } => {
+            }) => {
                 self.check_wind(velocity, viscosity)?;
                 if self.sim.forces().aero.is_some() && viscosity.is_some_and(|k| k > 0.0) {
                     return Err(SessionError::Invalid {
@@ -483,17 +483,17 @@ impl Worker {
                 self.sim
                     .set_wind(velocity.map(Vector3::from), viscosity, gusts);
             }
-            Control::Pin { i, j } => {
+            Control::Pin(GridPoint { i, j }) => {
                 let p = self.particle(i, j)?;
                 self.sim.set_pinned(p, true);
                 self.publish_pins();
             }
-            Control::Unpin { i, j } => {
+            Control::Unpin(GridPoint { i, j }) => {
                 let p = self.particle(i, j)?;
                 self.sim.set_pinned(p, false);
                 self.publish_pins();
             }
-            Control::Drag { i, j, target } => {
+            Control::Drag(DragTo { i, j, target }) => {
                 let p = self.particle(i, j)?;
                 if let Some(axis) = target.iter().position(|t| !t.is_finite() || t.abs() > 1e6) {
                     return Err(SessionError::Invalid {
@@ -503,7 +503,7 @@ impl Worker {
                 }
                 self.sim.drag(p, Vector3::from(target));
             }
-            Control::Release { i, j } => {
+            Control::Release(GridPoint { i, j }) => {
                 let p = self.particle(i, j)?;
                 self.sim.release(p);
             }
