@@ -9,6 +9,11 @@ use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 
+/// One test at a time: each measures its own server's CPU time and
+/// answer times, which servers of other tests running beside it would
+/// disturb on a small machine.
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 /// A 64 x 64 solve held to an unreachable tolerance: minutes of work.
 fn long_solve() -> Value {
     json!({
@@ -25,6 +30,7 @@ fn long_solve() -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_leaves_a_long_solve_frees_its_core_within_a_second() {
+    let _serial = SERIAL.lock().await;
     let data = tempfile::tempdir().expect("tempdir");
     let (child, base) = common::spawn_server_with(data.path(), &[]);
     let child = common::Guard(child);
@@ -66,6 +72,7 @@ async fn a_client_that_leaves_a_long_solve_frees_its_core_within_a_second() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn solves_past_the_limit_get_429_and_a_solve_past_its_time_answers_the_shape_so_far() {
+    let _serial = SERIAL.lock().await;
     let data = tempfile::tempdir().expect("tempdir");
     let (child, base) = common::spawn_server_with(
         data.path(),

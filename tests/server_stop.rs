@@ -12,6 +12,11 @@ use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 
+/// One test at a time: each measures its own server's CPU time and
+/// answer times, which servers of other tests running beside it would
+/// disturb on a small machine.
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 /// 1e9 steps a frame: about half an hour of work per frame here.
 fn slow_frames() -> Value {
     json!({
@@ -45,6 +50,7 @@ fn ctl(client: &reqwest::Client, base: &str, id: &str, op: &str) -> reqwest::Req
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_session_a_billion_steps_into_a_frame_answers_every_control_within_a_second() {
+    let _serial = SERIAL.lock().await;
     let data = tempfile::tempdir().expect("tempdir");
     let (child, base) = common::spawn_server_with(data.path(), &["--max-sessions", "1"]);
     let child = common::Guard(child);
@@ -104,6 +110,7 @@ async fn a_session_a_billion_steps_into_a_frame_answers_every_control_within_a_s
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_with_everything_busy_exits_zero_within_five_seconds_leaving_whole_files() {
+    let _serial = SERIAL.lock().await;
     let data = tempfile::tempdir().expect("tempdir");
     let (child, base) = common::spawn_server_with(data.path(), &["--study-threads", "1"]);
     let mut child = common::Guard(child);
@@ -186,6 +193,7 @@ fn long_solve() -> Value {
 /// 50 000-step record chunks, records the same bytes as one left alone.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pausing_inside_record_chunks_leaves_the_recording_unchanged() {
+    let _serial = SERIAL.lock().await;
     let data = tempfile::tempdir().expect("tempdir");
     let (child, base) = common::spawn_server_with(data.path(), &[]);
     let _child = common::Guard(child);
