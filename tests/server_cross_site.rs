@@ -12,8 +12,7 @@ mod common;
 #[path = "common/raw.rs"]
 mod raw;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::time::Duration;
 
 use raw::{Answer, request};
@@ -42,26 +41,8 @@ impl Drop for Server {
 /// `telar serve --addr ADDR` with `args`.
 fn serve(addr: &str, args: &[&str]) -> Server {
     let data = tempfile::tempdir().expect("tempdir");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_telar"))
-        .args(["serve", "--addr", addr, "--data-dir"])
-        .arg(data.path())
-        .args(args)
-        .stderr(Stdio::piped())
-        .stdout(Stdio::null())
-        .spawn()
-        .expect("start the server");
-    let stderr = child.stderr.take().expect("stderr");
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(a) = line.strip_prefix("telar: listening on http://") {
-                let _ = tx.send(a.to_string());
-            }
-        }
-    });
-    let listening = rx
-        .recv_timeout(Duration::from_secs(20))
-        .expect("the server says where it listens");
+    let (child, base) = common::spawn_server_at(addr, data.path(), args);
+    let listening = base.trim_start_matches("http://").to_string();
     let port: u16 = listening
         .rsplit_once(':')
         .and_then(|(_, p)| p.parse().ok())

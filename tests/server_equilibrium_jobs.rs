@@ -7,26 +7,12 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use serde_json::{Value, json};
+use serde_json::Value;
 
 /// One test at a time: each measures its own server's CPU time and
 /// answer times, which servers of other tests running beside it would
 /// disturb on a small machine.
 static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
-
-/// A 64 x 64 solve held to an unreachable tolerance: minutes of work.
-fn long_solve() -> Value {
-    json!({
-        "spec": {
-            "version": 1,
-            "grid": { "nx": 64, "ny": 64, "spacing": 0.05, "orientation": "vertical" },
-            "springs": { "topology": 8, "stiffness": 10000 },
-            "pins": { "preset": "top_corners" }
-        },
-        "tolerance": 1e-300,
-        "max_iterations": 100000
-    })
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_leaves_a_long_solve_frees_its_core_within_a_second() {
@@ -42,7 +28,7 @@ async fn a_client_that_leaves_a_long_solve_frees_its_core_within_a_second() {
         async move {
             client
                 .post(url)
-                .json(&long_solve())
+                .json(&common::long_solve())
                 .timeout(Duration::from_secs(2))
                 .send()
                 .await
@@ -92,7 +78,7 @@ async fn solves_past_the_limit_get_429_and_a_solve_past_its_time_answers_the_sha
             let t = Instant::now();
             let r = client
                 .post(url)
-                .json(&long_solve())
+                .json(&common::long_solve())
                 .send()
                 .await
                 .expect("post");
@@ -103,7 +89,7 @@ async fn solves_past_the_limit_get_429_and_a_solve_past_its_time_answers_the_sha
     common::wait_for_metric(&client, &base, "telar_equilibrium_solves", 1).await;
     let r = client
         .post(&url)
-        .json(&long_solve())
+        .json(&common::long_solve())
         .send()
         .await
         .expect("post");

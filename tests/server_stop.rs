@@ -150,7 +150,7 @@ async fn sigterm_with_everything_busy_exits_zero_within_five_seconds_leaving_who
     let solve = tokio::spawn({
         let client = client.clone();
         let url = format!("{base}/api/v1/equilibrium");
-        async move { client.post(url).json(&long_solve()).send().await }
+        async move { client.post(url).json(&common::long_solve()).send().await }
     });
     common::wait_for_metric(&client, &base, "telar_equilibrium_solves", 1).await;
     let info: Value = common::get_json(&client, format!("{base}/api/v1/studies/{study_id}")).await;
@@ -173,20 +173,6 @@ async fn sigterm_with_everything_busy_exits_zero_within_five_seconds_leaving_who
     let csv = std::fs::read_to_string(dir.join("series.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 2, "a header and frame 0's row");
     assert!(csv.ends_with('\n'), "whole rows");
-}
-
-/// A 64 x 64 solve held to an unreachable tolerance.
-fn long_solve() -> Value {
-    json!({
-        "spec": {
-            "version": 1,
-            "grid": { "nx": 64, "ny": 64, "spacing": 0.05, "orientation": "vertical" },
-            "springs": { "topology": 8, "stiffness": 10000 },
-            "pins": { "preset": "top_corners" }
-        },
-        "tolerance": 1e-300,
-        "max_iterations": 100000
-    })
 }
 
 /// A batch recording paused and resumed over and over, mostly inside its

@@ -140,10 +140,20 @@ pub fn spawn_server(data: &std::path::Path) -> (std::process::Child, String) {
 
 /// [`spawn_server`] with more `telar serve` arguments (limits, timeouts).
 pub fn spawn_server_with(data: &std::path::Path, args: &[&str]) -> (std::process::Child, String) {
+    spawn_server_at("127.0.0.1:0", data, args)
+}
+
+/// `telar serve --addr ADDR` (port 0 for a free one) with more arguments;
+/// the child and its base URL as it prints it (`http://127.0.0.1:PORT`).
+pub fn spawn_server_at(
+    addr: &str,
+    data: &std::path::Path,
+    args: &[&str],
+) -> (std::process::Child, String) {
     use std::io::{BufRead, BufReader};
     use std::process::{Command, Stdio};
     let mut child = Command::new(env!("CARGO_BIN_EXE_telar"))
-        .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
+        .args(["serve", "--addr", addr, "--data-dir"])
         .arg(data)
         .args(args)
         .stderr(Stdio::piped())
@@ -288,4 +298,19 @@ impl Drop for Guard {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
+}
+
+/// A 64 x 64 equilibrium solve held to an unreachable tolerance: minutes
+/// of work, for tests of limits, cancellation and shutdown.
+pub fn long_solve() -> serde_json::Value {
+    serde_json::json!({
+        "spec": {
+            "version": 1,
+            "grid": { "nx": 64, "ny": 64, "spacing": 0.05, "orientation": "vertical" },
+            "springs": { "topology": 8, "stiffness": 10000 },
+            "pins": { "preset": "top_corners" }
+        },
+        "tolerance": 1e-300,
+        "max_iterations": 100000
+    })
 }
