@@ -26,6 +26,7 @@ async fn start() -> Server {
         addr: "127.0.0.1:0".parse().expect("addr"),
         data_dir: data.path().to_path_buf(),
         limits: Limits::default(),
+        study_limits: Default::default(),
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica: Default::default(),

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 use telar::cloth::ClothSpec;
-use telar::session::Limits;
+use telar::session::study_jobs::StudyLimits;
 
 struct Server {
     addr: SocketAddr,
@@ -19,10 +19,10 @@ struct Server {
 }
 
 async fn start() -> Server {
-    let server = common::serve_in_process(Limits {
-        max_studies_running: 1,
-        study_threads: 2,
-        ..Limits::default()
+    let server = common::serve_studies_in_process(StudyLimits {
+        max_running: 1,
+        threads: 2,
+        ..StudyLimits::default()
     })
     .await;
     std::mem::forget(server.shutdown);

@@ -14,6 +14,7 @@ use crate::cloth::spec::{
     RunSpec, SpringSpec, WindSpec,
 };
 use crate::server::{AppState, ServerConfig, serve_app};
+use crate::session::study_jobs::StudyLimits;
 use crate::session::{CreateRequest, Limits, Mode};
 
 /// Settings of `telar load`.
@@ -116,6 +117,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
             max_particles_per_session: usize::MAX,
             ..Limits::default()
         },
+        study_limits: StudyLimits::default(),
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica: Default::default(),

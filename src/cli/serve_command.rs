@@ -9,6 +9,7 @@ use clap::Args;
 
 use crate::server::{ReplicaConfig, ServerConfig, serve as run_server};
 use crate::session::Limits;
+use crate::session::study_jobs::StudyLimits;
 
 /// Settings of `telar serve`; each also reads an environment variable.
 #[derive(Debug, Args)]
@@ -41,17 +42,17 @@ pub struct ServeArgs {
     #[arg(long, env = "TELAR_IDLE_TIMEOUT", default_value_t = Limits::default().idle_timeout.as_secs())]
     pub idle_timeout: u64,
     /// Studies running at once (POST /api/v1/studies beyond it: 429).
-    #[arg(long, env = "TELAR_MAX_STUDIES_RUNNING", default_value_t = Limits::default().max_studies_running)]
+    #[arg(long, env = "TELAR_MAX_STUDIES_RUNNING", default_value_t = StudyLimits::default().max_running)]
     pub max_studies_running: usize,
     /// Studies kept (running, or ended and not deleted); the oldest ended
     /// one and its folder go first.
-    #[arg(long, env = "TELAR_MAX_STUDIES_KEPT", default_value_t = Limits::default().max_studies_kept)]
+    #[arg(long, env = "TELAR_MAX_STUDIES_KEPT", default_value_t = StudyLimits::default().max_kept)]
     pub max_studies_kept: usize,
     /// Runs in one study started over REST.
-    #[arg(long, env = "TELAR_MAX_STUDY_RUNS", default_value_t = Limits::default().max_study_runs)]
+    #[arg(long, env = "TELAR_MAX_STUDY_RUNS", default_value_t = StudyLimits::default().max_runs)]
     pub max_study_runs: usize,
     /// Worker threads of each study (0: all cores).
-    #[arg(long, env = "TELAR_STUDY_THREADS", default_value_t = Limits::default().study_threads)]
+    #[arg(long, env = "TELAR_STUDY_THREADS", default_value_t = StudyLimits::default().threads)]
     pub study_threads: usize,
     /// Equilibrium solves running at once (POST /api/v1/equilibrium beyond
     /// it: 429).
@@ -120,10 +121,6 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             max_body_bytes: a.max_body_bytes,
             max_ws_message_bytes: a.max_ws_message_bytes,
             idle_timeout: Duration::from_secs(a.idle_timeout),
-            max_studies_running: a.max_studies_running,
-            max_studies_kept: a.max_studies_kept,
-            max_study_runs: a.max_study_runs,
-            study_threads: a.study_threads,
             max_equilibrium_solves: a.max_equilibrium_solves,
             equilibrium_timeout: Duration::from_secs(a.equilibrium_timeout),
             header_timeout: Duration::from_secs(a.header_timeout),
@@ -131,6 +128,13 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             ws_send_timeout: Duration::from_secs(a.ws_send_timeout),
             ws_ping_interval: Duration::from_secs(a.ws_ping_interval),
             ..Limits::default()
+        },
+        study_limits: StudyLimits {
+            max_running: a.max_studies_running,
+            max_kept: a.max_studies_kept,
+            max_runs: a.max_study_runs,
+            max_particles: a.max_particles,
+            threads: a.study_threads,
         },
         allowed_origins: a.allow_origin,
         allowed_hosts: a.allow_host,

@@ -11,7 +11,7 @@ pub mod listen;
 mod offload;
 pub mod replica;
 mod routes;
-pub mod studies;
+mod studies;
 mod ws;
 mod ws_close;
 
@@ -27,8 +27,8 @@ use tokio::sync::watch;
 pub use error::ApiError;
 pub use replica::ReplicaConfig;
 
+use crate::session::study_jobs::{StudyLimits, StudyRegistry};
 use crate::session::{Limits, Registry};
-use studies::StudyRegistry;
 
 /// How the server runs.
 #[derive(Debug, Clone)]
@@ -36,6 +36,7 @@ pub struct ServerConfig {
     pub addr: SocketAddr,
     pub data_dir: PathBuf,
     pub limits: Limits,
+    pub study_limits: StudyLimits,
     /// Origins allowed on the WebSocket upgrade besides the server's own
     /// (`scheme://host[:port]`, or `*` for any).
     pub allowed_origins: Vec<String>,
@@ -78,7 +79,7 @@ impl AppState {
                 &config.replica.id_prefix(),
             )),
             studies: Arc::new(StudyRegistry::new(
-                &config.limits,
+                &config.study_limits,
                 &config.data_dir,
                 &config.replica.id_prefix(),
             )),

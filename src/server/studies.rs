@@ -1,445 +1,49 @@
-//! Studies over REST: `POST /api/v1/studies` checks a built-in's name or a
-//! study spec in full, then runs it on a thread of its own (never on the
-//! async runtime), writing `<data_dir>/studies/<id>/`. Clients poll the
-//! study's view for progress and, once it is done, its findings and files.
-//!
-//! Limits (fields of [`Limits`], flags of `telar serve`): studies running at
-//! once (`max_studies_running`, 429 `limit_reached` past it), studies kept
-//! (`max_studies_kept`: the oldest ended one is dropped, folder and all, to
-//! make room), runs per study (`max_study_runs`, 422 `invalid_value`) and
-//! worker threads per study (`study_threads`, 0 for all cores).
+//! Studies over REST: `POST /api/v1/studies` hands a built-in's name or a
+//! study spec to [`StudyRegistry`] (`session::study_jobs`, which checks it
+//! in full and runs it on a thread of its own); clients poll the study's
+//! view for progress and, once it is done, its findings and files.
 //!
 //! `DELETE` of a running study cancels it (it stays listed as `cancelled`);
 //! `DELETE` of an ended one removes it from the list and removes its folder.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
-use std::thread::JoinHandle;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
 
 use axum::Json;
 use axum::extract::{Path, Request, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use serde_json::{Value, json};
 
 use super::json::{body_text, parse_body_allowing};
 use super::{ApiError, AppState};
-use crate::session::Limits;
-use crate::study::{self, BUILTINS, Finding, Outcome, Plan, Progress, Scale, Source, StudySpec};
+use crate::session::study_jobs::{CANCEL_WAIT, CreateStudy, End, Study, StudyError, StudyStatus};
+use crate::study::Finding;
 
-/// How long `DELETE` waits for a cancelled study's thread to end.
-const CANCEL_WAIT: Duration = Duration::from_secs(10);
-
-/// The body of `POST /api/v1/studies`: a built-in by name, or a spec.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CreateStudy {
-    /// One of the built-in studies.
-    #[serde(default)]
-    pub builtin: Option<String>,
-    /// The built-in's shortened version. Default false.
-    #[serde(default)]
-    pub quick: Option<bool>,
-    /// A study spec (as `telar study FILE` reads).
-    #[serde(default)]
-    pub spec: Option<StudySpec>,
-}
-
-/// Where a study is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StudyStatus {
-    Running,
-    Done,
-    Failed,
-    Cancelled,
-}
-
-impl StudyStatus {
-    fn name(self) -> &'static str {
-        match self {
-            StudyStatus::Running => "running",
-            StudyStatus::Done => "done",
-            StudyStatus::Failed => "failed",
-            StudyStatus::Cancelled => "cancelled",
-        }
-    }
-}
-
-#[derive(Debug, Clone)]
-enum End {
-    Running,
-    Done(Box<Outcome>),
-    Failed(String),
-    Cancelled,
-}
-
-/// One study the server holds.
-#[derive(Debug)]
-pub struct Study {
-    pub id: String,
-    pub name: String,
-    pub title: String,
-    /// RFC 3339, UTC.
-    pub created: String,
-    pub threads: usize,
-    pub dir: PathBuf,
-    pub progress: Progress,
-    end: Mutex<End>,
-    worker: Mutex<Option<JoinHandle<()>>>,
-}
-
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
-}
-
-impl Study {
-    pub fn status(&self) -> StudyStatus {
-        match &*lock(&self.end) {
-            End::Running => StudyStatus::Running,
-            End::Done(_) => StudyStatus::Done,
-            End::Failed(_) => StudyStatus::Failed,
-            End::Cancelled => StudyStatus::Cancelled,
-        }
-    }
-
-    /// The outcome, once done.
-    pub fn outcome(&self) -> Option<Outcome> {
-        match &*lock(&self.end) {
-            End::Done(o) => Some((**o).clone()),
-            _ => None,
-        }
-    }
-
-    /// Record how the worker ended, unless the study already has an end.
-    fn finish(&self, end: End) {
-        let mut e = lock(&self.end);
-        if matches!(*e, End::Running) {
-            *e = end;
-        }
-    }
-
-    /// Ask the worker to stop, wait for it up to `wait`; the study ends
-    /// cancelled (or as it ended on its own, if it got there first).
-    pub fn cancel(&self, wait: Duration) {
-        self.progress.cancel.store(true, Ordering::Relaxed);
-        let handle = lock(&self.worker).take();
-        if let Some(h) = handle {
-            let deadline = Instant::now() + wait;
-            while !h.is_finished() && Instant::now() < deadline {
-                std::thread::sleep(Duration::from_millis(10));
+impl From<StudyError> for ApiError {
+    fn from(e: StudyError) -> Self {
+        match e {
+            StudyError::InvalidBody { field, message } => {
+                ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_body", message)
+                    .with_field(field)
             }
-            if h.is_finished() {
-                let _ = h.join();
+            StudyError::InvalidValue { field, message } => {
+                ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_value", message)
+                    .with_field(field)
             }
-        }
-        self.finish(End::Cancelled);
-    }
-}
-
-/// The studies, oldest first, and the study limits.
-#[derive(Debug)]
-pub struct StudyRegistry {
-    studies: Mutex<Vec<Arc<Study>>>,
-    pub max_running: usize,
-    pub max_kept: usize,
-    pub max_runs: usize,
-    pub max_particles: usize,
-    /// Worker threads of each study.
-    pub threads: usize,
-    /// `<data_dir>/studies`.
-    pub dir: PathBuf,
-    next_id: AtomicU64,
-    /// Put before every id: this replica's name and a dot, or nothing.
-    id_prefix: String,
-    shutting_down: AtomicBool,
-}
-
-impl StudyRegistry {
-    /// A registry whose ids are `{id_prefix}st1`, `{id_prefix}st2`, ...
-    pub fn new(limits: &Limits, data_dir: &std::path::Path, id_prefix: &str) -> Self {
-        let threads = if limits.study_threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        } else {
-            limits.study_threads
-        };
-        Self {
-            studies: Mutex::new(Vec::new()),
-            max_running: limits.max_studies_running,
-            max_kept: limits.max_studies_kept.max(1),
-            max_runs: limits.max_study_runs,
-            max_particles: limits.max_particles_per_session,
-            threads,
-            dir: data_dir.join("studies"),
-            next_id: AtomicU64::new(1),
-            id_prefix: id_prefix.to_string(),
-            shutting_down: AtomicBool::new(false),
-        }
-    }
-
-    pub fn get(&self, id: &str) -> Option<Arc<Study>> {
-        lock(&self.studies).iter().find(|s| s.id == id).cloned()
-    }
-
-    /// Studies, oldest first.
-    pub fn list(&self) -> Vec<Arc<Study>> {
-        lock(&self.studies).clone()
-    }
-
-    /// Check a request in full (name, spec, limits), then start the study.
-    pub fn create(&self, req: CreateStudy) -> Result<Arc<Study>, ApiError> {
-        let (source, plan, command) = check(req, self.max_runs, self.max_particles)?;
-        if self.shutting_down.load(Ordering::Acquire) {
-            return Err(shutting_down());
-        }
-        let id = format!(
-            "{}st{}",
-            self.id_prefix,
-            self.next_id.fetch_add(1, Ordering::Relaxed)
-        );
-        let dir = self.dir.join(&id);
-        let dropped;
-        let study = {
-            let mut studies = lock(&self.studies);
-            let running = studies
-                .iter()
-                .filter(|s| s.status() == StudyStatus::Running)
-                .count();
-            if running >= self.max_running {
-                return Err(ApiError::new(
-                    StatusCode::TOO_MANY_REQUESTS,
-                    "limit_reached",
-                    format!(
-                        "{running} studies are running, this server's limit \
-                         (--max-studies-running); wait for one to end or delete it"
-                    ),
-                ));
+            StudyError::InvalidSpec { error, prefix } => ApiError::invalid_spec(&error, prefix),
+            StudyError::LimitReached(message) => {
+                ApiError::new(StatusCode::TOO_MANY_REQUESTS, "limit_reached", message)
             }
-            dropped = if studies.len() >= self.max_kept {
-                match studies
-                    .iter()
-                    .position(|s| s.status() != StudyStatus::Running)
-                {
-                    Some(k) => Some(studies.remove(k)),
-                    None => {
-                        return Err(ApiError::new(
-                            StatusCode::TOO_MANY_REQUESTS,
-                            "limit_reached",
-                            format!(
-                                "{} studies are kept, this server's limit \
-                                 (--max-studies-kept), and none has ended",
-                                studies.len()
-                            ),
-                        ));
-                    }
-                }
-            } else {
-                None
-            };
-            let progress = Progress::default();
-            progress.runs_total.store(plan.runs(), Ordering::Relaxed);
-            let study = Arc::new(Study {
-                id: id.clone(),
-                name: plan.spec.name.clone(),
-                title: plan.spec.title.clone(),
-                created: rfc3339(SystemTime::now()),
-                threads: self.threads,
-                dir: dir.clone(),
-                progress,
-                end: Mutex::new(End::Running),
-                worker: Mutex::new(None),
-            });
-            studies.push(Arc::clone(&study));
-            study
-        };
-        if let Some(old) = dropped {
-            tracing::info!(id = %old.id, "dropping the oldest ended study");
-            let _ = std::fs::remove_dir_all(&old.dir);
-        }
-        // A folder left by an earlier server under the same id goes first.
-        let _ = std::fs::remove_dir_all(&dir);
-        let worker = Arc::clone(&study);
-        let threads = self.threads;
-        let spawned = std::thread::Builder::new()
-            .name(format!("study-{id}"))
-            .spawn(move || work(&worker, &source, &plan, threads, &command));
-        match spawned {
-            Ok(h) => *lock(&study.worker) = Some(h),
-            Err(e) => study.finish(End::Failed(format!("cannot start its thread: {e}"))),
-        }
-        tracing::info!(id = %study.id, name = %study.name, "study started");
-        Ok(study)
-    }
-
-    /// Remove an ended study (the caller removes its folder).
-    pub fn remove(&self, id: &str) -> Option<Arc<Study>> {
-        let mut studies = lock(&self.studies);
-        let k = studies.iter().position(|s| s.id == id)?;
-        Some(studies.remove(k))
-    }
-
-    /// Refuse new studies from now on.
-    pub fn begin_shutdown(&self) {
-        self.shutting_down.store(true, Ordering::Release);
-    }
-
-    /// Cancel every running study and wait for them (blocking).
-    pub fn cancel_all(&self) {
-        let all = self.list();
-        for s in &all {
-            s.progress.cancel.store(true, Ordering::Relaxed);
-        }
-        for s in &all {
-            if s.status() == StudyStatus::Running {
-                s.cancel(CANCEL_WAIT);
-            }
-        }
-    }
-}
-
-/// The study thread: run, then record how it ended.
-fn work(study: &Study, source: &Source, plan: &Plan, threads: usize, command: &str) {
-    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        study::execute(
-            source,
-            plan,
-            &study.dir,
-            threads,
-            &study.progress,
-            command,
-            &|_| {},
-        )
-    }));
-    let end = match run {
-        Ok(Ok(outcome)) => End::Done(Box::new(outcome)),
-        Ok(Err(_)) if study.progress.cancel.load(Ordering::Relaxed) => End::Cancelled,
-        Ok(Err(e)) => End::Failed(format!("{e:#}")),
-        Err(_) => End::Failed("the study's thread panicked".into()),
-    };
-    tracing::info!(id = %study.id, status = match &end {
-        End::Done(_) => "done",
-        End::Failed(_) => "failed",
-        _ => "cancelled",
-    }, "study ended");
-    study.finish(end);
-}
-
-fn shutting_down() -> ApiError {
-    ApiError::new(
-        StatusCode::SERVICE_UNAVAILABLE,
-        "shutting_down",
-        "the server is shutting down",
-    )
-}
-
-fn invalid_body(field: &str, message: String) -> ApiError {
-    ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_body", message).with_field(field)
-}
-
-fn invalid_value(field: &str, message: String) -> ApiError {
-    ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_value", message).with_field(field)
-}
-
-/// The source, its plan and the command quoted in the report, or why not.
-fn check(
-    req: CreateStudy,
-    max_runs: usize,
-    max_particles: usize,
-) -> Result<(Source, Plan, String), ApiError> {
-    let names = || {
-        BUILTINS
-            .iter()
-            .map(|b| b.name)
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let (source, command, runs_field) = match (req.builtin, req.spec) {
-        (Some(_), Some(_)) => {
-            return Err(invalid_body(
-                "body",
-                "body: give builtin or spec, not both".into(),
-            ));
-        }
-        (None, None) => {
-            return Err(invalid_body(
-                "body",
-                format!(
-                    "body: give builtin (one of {}) or spec (a study spec)",
-                    names()
-                ),
-            ));
-        }
-        (Some(name), None) => {
-            let b = study::builtin(&name).ok_or_else(|| {
-                invalid_value(
-                    "builtin",
-                    format!("builtin: no built-in study {name:?}; one of {}", names()),
-                )
-            })?;
-            let quick = req.quick.unwrap_or(false);
-            let scale = if quick { Scale::Quick } else { Scale::Full };
-            let command = format!(
-                "POST /api/v1/studies {}",
-                json!({ "builtin": name, "quick": quick })
-            );
-            (Source::Builtin(b, scale), command, "builtin")
-        }
-        (None, Some(spec)) => {
-            if req.quick == Some(true) {
-                return Err(invalid_value(
-                    "quick",
-                    "quick: applies to built-in studies only".into(),
-                ));
-            }
-            let command = format!("POST /api/v1/studies (spec {:?})", spec.name);
-            (Source::Spec(spec), command, "spec.repetitions")
-        }
-    };
-    let is_spec = matches!(source, Source::Spec(_));
-    let plan = source
-        .plan()
-        .map_err(|e| ApiError::invalid_spec(&e, if is_spec { "spec." } else { "builtin." }))?;
-    let runs = plan.runs();
-    if runs > max_runs {
-        return Err(invalid_value(
-            runs_field,
-            format!(
-                "{runs_field}: {} points x {} repetitions = {runs} runs, more than this \
-                 server's limit of {max_runs} runs per study (--max-study-runs)",
-                plan.points.len(),
-                plan.spec.repetitions
+            StudyError::ShuttingDown => ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "shutting_down",
+                "the server is shutting down",
             ),
-        ));
+        }
     }
-    if let Some(p) = plan
-        .points
-        .iter()
-        .find(|p| (p.spec.grid.nx as usize) * (p.spec.grid.ny as usize) > max_particles)
-    {
-        let (nx, ny) = (p.spec.grid.nx, p.spec.grid.ny);
-        let field = match &source {
-            Source::Spec(s)
-                if (s.base.grid.nx as usize) * (s.base.grid.ny as usize) > max_particles =>
-            {
-                "spec.base.grid"
-            }
-            Source::Spec(_) => "spec.vary",
-            _ => "builtin",
-        };
-        return Err(invalid_value(
-            field,
-            format!(
-                "{field}: {nx} x {ny} = {} particles is more than this server's limit of \
-                 {max_particles} per run (--max-particles)",
-                nx as usize * ny as usize
-            ),
-        ));
-    }
-    Ok((source, plan, command))
 }
 
 /// Progress as the API shows it.
@@ -475,7 +79,7 @@ pub struct StudyView {
 }
 
 fn view(s: &Study) -> StudyView {
-    let end = lock(&s.end).clone();
+    let end = s.end();
     let p = &s.progress;
     let mut v = StudyView {
         id: s.id.clone(),
@@ -637,40 +241,9 @@ pub async fn file(
         .into_response())
 }
 
-/// `2025-01-31T12:00:00Z` (UTC, whole seconds).
-fn rfc3339(t: SystemTime) -> String {
-    let secs = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn dates_are_rfc3339() {
-        assert_eq!(rfc3339(UNIX_EPOCH), "1970-01-01T00:00:00Z");
-        let t = UNIX_EPOCH + Duration::from_secs(951_782_400 + 3661);
-        assert_eq!(rfc3339(t), "2000-02-29T01:01:01Z");
-        let t = UNIX_EPOCH + Duration::from_secs(1_735_689_599);
-        assert_eq!(rfc3339(t), "2024-12-31T23:59:59Z");
-    }
 
     #[test]
     fn file_types_follow_the_extension() {

@@ -9,6 +9,7 @@
 
 mod frame;
 pub mod solves;
+pub mod study_jobs;
 mod worker;
 
 use std::collections::HashMap;
@@ -47,15 +48,6 @@ pub struct Limits {
     pub idle_timeout: Duration,
     /// Largest realtime speed factor.
     pub max_speed: f64,
-    /// Studies running at once (`POST /api/v1/studies` past it: 429).
-    pub max_studies_running: usize,
-    /// Studies kept (running or ended and not deleted); past it the oldest
-    /// ended one is dropped, its folder removed.
-    pub max_studies_kept: usize,
-    /// Runs in one study started over REST.
-    pub max_study_runs: usize,
-    /// Worker threads of each study, one run each; 0 means all cores.
-    pub study_threads: usize,
     /// Equilibrium solves running at once (past it: 429).
     pub max_equilibrium_solves: usize,
     /// An equilibrium solve is stopped after this long and answered with
@@ -86,10 +78,6 @@ impl Default for Limits {
             max_ws_message_bytes: 64 << 10,
             idle_timeout: Duration::from_secs(600),
             max_speed: 100.0,
-            max_studies_running: 1,
-            max_studies_kept: 32,
-            max_study_runs: 2000,
-            study_threads: 0,
             max_equilibrium_solves: 2,
             equilibrium_timeout: Duration::from_secs(60),
             header_timeout: Duration::from_secs(10),

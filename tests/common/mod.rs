@@ -191,10 +191,34 @@ pub async fn serve_in_process(limits: telar::session::Limits) -> InProcess {
     serve_on(listener, limits, Default::default())
 }
 
+/// An in-process server with these study limits (the rest default).
+pub async fn serve_studies_in_process(
+    study_limits: telar::session::study_jobs::StudyLimits,
+) -> InProcess {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("bind");
+    serve_config(
+        listener,
+        Default::default(),
+        study_limits,
+        Default::default(),
+    )
+}
+
 /// Serve the app on a bound `listener`, as the replica `replica` says.
 pub fn serve_on(
     listener: tokio::net::TcpListener,
     limits: telar::session::Limits,
+    replica: telar::server::ReplicaConfig,
+) -> InProcess {
+    serve_config(listener, limits, Default::default(), replica)
+}
+
+fn serve_config(
+    listener: tokio::net::TcpListener,
+    limits: telar::session::Limits,
+    study_limits: telar::session::study_jobs::StudyLimits,
     replica: telar::server::ReplicaConfig,
 ) -> InProcess {
     use telar::server::{AppState, ServerConfig, serve_app};
@@ -204,6 +228,7 @@ pub fn serve_on(
         addr,
         data_dir: data.path().to_path_buf(),
         limits,
+        study_limits,
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica,

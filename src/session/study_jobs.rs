@@ -1,0 +1,530 @@
+//! Study jobs: each study runs on a thread of its own (never on the async
+//! runtime), writing `<data_dir>/studies/<id>/`, with progress that callers
+//! poll and a cancel flag that `DELETE`, shutdown or pruning sets.
+//!
+//! Limits ([`StudyLimits`], flags of `telar serve`): studies running at
+//! once (`max_running`, [`StudyError::LimitReached`] past it), studies kept
+//! (`max_kept`: the oldest ended one is dropped, folder and all, to make
+//! room), runs per study (`max_runs`) and particles per run
+//! (`max_particles`), worker threads per study (`threads`, 0 for all
+//! cores).
+//!
+//! Cancelling a running study leaves it listed as `cancelled`; removing an
+//! ended one drops it from the list (its caller removes its folder).
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+
+use crate::cloth::SpecError;
+use crate::study::{self, BUILTINS, Outcome, Plan, Progress, Scale, Source, StudySpec};
+
+/// How long a cancel waits for a study's thread to end.
+pub const CANCEL_WAIT: Duration = Duration::from_secs(10);
+
+/// The study limits. Every one is a flag of `telar serve`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StudyLimits {
+    /// Studies running at once (`--max-studies-running`).
+    pub max_running: usize,
+    /// Studies kept, running or ended and not removed (`--max-studies-kept`);
+    /// past it the oldest ended one is dropped, its folder removed.
+    pub max_kept: usize,
+    /// Runs in one study (`--max-study-runs`).
+    pub max_runs: usize,
+    /// Particles in one run (`--max-particles`, the same as a session's).
+    pub max_particles: usize,
+    /// Worker threads of each study, one run each; 0 means all cores
+    /// (`--study-threads`).
+    pub threads: usize,
+}
+
+impl Default for StudyLimits {
+    fn default() -> Self {
+        Self {
+            max_running: 1,
+            max_kept: 32,
+            max_runs: 2000,
+            max_particles: 65_536,
+            threads: 0,
+        }
+    }
+}
+
+/// Why a study was refused.
+#[derive(Debug, Clone)]
+pub enum StudyError {
+    /// The request's shape is wrong (neither or both of builtin and spec).
+    InvalidBody {
+        field: &'static str,
+        message: String,
+    },
+    /// A field's value is refused (an unknown built-in, a limit passed).
+    InvalidValue {
+        field: &'static str,
+        message: String,
+    },
+    /// The study spec does not check; its fields are named under `prefix`.
+    InvalidSpec {
+        error: SpecError,
+        prefix: &'static str,
+    },
+    /// As many studies run, or are kept, as the limits allow.
+    LimitReached(String),
+    /// The server is shutting down.
+    ShuttingDown,
+}
+
+impl std::fmt::Display for StudyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StudyError::InvalidBody { message, .. }
+            | StudyError::InvalidValue { message, .. }
+            | StudyError::LimitReached(message) => f.write_str(message),
+            StudyError::InvalidSpec { error, .. } => write!(f, "the study does not check: {error}"),
+            StudyError::ShuttingDown => f.write_str("the server is shutting down"),
+        }
+    }
+}
+
+impl std::error::Error for StudyError {}
+
+/// The body of `POST /api/v1/studies`: a built-in by name, or a spec.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CreateStudy {
+    /// One of the built-in studies.
+    #[serde(default)]
+    pub builtin: Option<String>,
+    /// The built-in's shortened version. Default false.
+    #[serde(default)]
+    pub quick: Option<bool>,
+    /// A study spec (as `telar study FILE` reads).
+    #[serde(default)]
+    pub spec: Option<StudySpec>,
+}
+
+/// Where a study is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyStatus {
+    Running,
+    Done,
+    Failed,
+    Cancelled,
+}
+
+impl StudyStatus {
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyStatus::Running => "running",
+            StudyStatus::Done => "done",
+            StudyStatus::Failed => "failed",
+            StudyStatus::Cancelled => "cancelled",
+        }
+    }
+}
+
+/// How a study ended, or that it has not.
+#[derive(Debug, Clone)]
+pub enum End {
+    Running,
+    Done(Box<Outcome>),
+    Failed(String),
+    Cancelled,
+}
+
+/// One study the server holds.
+#[derive(Debug)]
+pub struct Study {
+    pub id: String,
+    pub name: String,
+    pub title: String,
+    /// RFC 3339, UTC.
+    pub created: String,
+    pub threads: usize,
+    pub dir: PathBuf,
+    pub progress: Progress,
+    end: Mutex<End>,
+    worker: Mutex<Option<JoinHandle<()>>>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+impl Study {
+    pub fn status(&self) -> StudyStatus {
+        match &*lock(&self.end) {
+            End::Running => StudyStatus::Running,
+            End::Done(_) => StudyStatus::Done,
+            End::Failed(_) => StudyStatus::Failed,
+            End::Cancelled => StudyStatus::Cancelled,
+        }
+    }
+
+    /// How it ended, or [`End::Running`].
+    pub fn end(&self) -> End {
+        lock(&self.end).clone()
+    }
+
+    /// The outcome, once done.
+    pub fn outcome(&self) -> Option<Outcome> {
+        match &*lock(&self.end) {
+            End::Done(o) => Some((**o).clone()),
+            _ => None,
+        }
+    }
+
+    /// Record how the worker ended, unless the study already has an end.
+    fn finish(&self, end: End) {
+        let mut e = lock(&self.end);
+        if matches!(*e, End::Running) {
+            *e = end;
+        }
+    }
+
+    /// Ask the worker to stop, wait for it up to `wait`; the study ends
+    /// cancelled (or as it ended on its own, if it got there first).
+    pub fn cancel(&self, wait: Duration) {
+        self.progress.cancel.store(true, Ordering::Relaxed);
+        let handle = lock(&self.worker).take();
+        if let Some(h) = handle {
+            let deadline = Instant::now() + wait;
+            while !h.is_finished() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            if h.is_finished() {
+                let _ = h.join();
+            }
+        }
+        self.finish(End::Cancelled);
+    }
+}
+
+/// The studies, oldest first, and the study limits.
+#[derive(Debug)]
+pub struct StudyRegistry {
+    studies: Mutex<Vec<Arc<Study>>>,
+    pub max_running: usize,
+    pub max_kept: usize,
+    pub max_runs: usize,
+    pub max_particles: usize,
+    /// Worker threads of each study.
+    pub threads: usize,
+    /// `<data_dir>/studies`.
+    pub dir: PathBuf,
+    next_id: AtomicU64,
+    /// Put before every id: this replica's name and a dot, or nothing.
+    id_prefix: String,
+    shutting_down: AtomicBool,
+}
+
+impl StudyRegistry {
+    /// A registry whose ids are `{id_prefix}st1`, `{id_prefix}st2`, ...
+    pub fn new(limits: &StudyLimits, data_dir: &std::path::Path, id_prefix: &str) -> Self {
+        let threads = if limits.threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            limits.threads
+        };
+        Self {
+            studies: Mutex::new(Vec::new()),
+            max_running: limits.max_running,
+            max_kept: limits.max_kept.max(1),
+            max_runs: limits.max_runs,
+            max_particles: limits.max_particles,
+            threads,
+            dir: data_dir.join("studies"),
+            next_id: AtomicU64::new(1),
+            id_prefix: id_prefix.to_string(),
+            shutting_down: AtomicBool::new(false),
+        }
+    }
+
+    pub fn get(&self, id: &str) -> Option<Arc<Study>> {
+        lock(&self.studies).iter().find(|s| s.id == id).cloned()
+    }
+
+    /// Studies, oldest first.
+    pub fn list(&self) -> Vec<Arc<Study>> {
+        lock(&self.studies).clone()
+    }
+
+    /// Check a request in full (name, spec, limits), then start the study.
+    pub fn create(&self, req: CreateStudy) -> Result<Arc<Study>, StudyError> {
+        let (source, plan, command) = check(req, self.max_runs, self.max_particles)?;
+        if self.shutting_down.load(Ordering::Acquire) {
+            return Err(StudyError::ShuttingDown);
+        }
+        let id = format!(
+            "{}st{}",
+            self.id_prefix,
+            self.next_id.fetch_add(1, Ordering::Relaxed)
+        );
+        let dir = self.dir.join(&id);
+        let dropped;
+        let study = {
+            let mut studies = lock(&self.studies);
+            let running = studies
+                .iter()
+                .filter(|s| s.status() == StudyStatus::Running)
+                .count();
+            if running >= self.max_running {
+                return Err(StudyError::LimitReached(format!(
+                    "{running} studies are running, this server's limit \
+                         (--max-studies-running); wait for one to end or delete it"
+                )));
+            }
+            dropped = if studies.len() >= self.max_kept {
+                match studies
+                    .iter()
+                    .position(|s| s.status() != StudyStatus::Running)
+                {
+                    Some(k) => Some(studies.remove(k)),
+                    None => {
+                        return Err(StudyError::LimitReached(format!(
+                            "{} studies are kept, this server's limit \
+                                 (--max-studies-kept), and none has ended",
+                            studies.len()
+                        )));
+                    }
+                }
+            } else {
+                None
+            };
+            let progress = Progress::default();
+            progress.runs_total.store(plan.runs(), Ordering::Relaxed);
+            let study = Arc::new(Study {
+                id: id.clone(),
+                name: plan.spec.name.clone(),
+                title: plan.spec.title.clone(),
+                created: rfc3339(SystemTime::now()),
+                threads: self.threads,
+                dir: dir.clone(),
+                progress,
+                end: Mutex::new(End::Running),
+                worker: Mutex::new(None),
+            });
+            studies.push(Arc::clone(&study));
+            study
+        };
+        if let Some(old) = dropped {
+            tracing::info!(id = %old.id, "dropping the oldest ended study");
+            let _ = std::fs::remove_dir_all(&old.dir);
+        }
+        // A folder left by an earlier server under the same id goes first.
+        let _ = std::fs::remove_dir_all(&dir);
+        let worker = Arc::clone(&study);
+        let threads = self.threads;
+        let spawned = std::thread::Builder::new()
+            .name(format!("study-{id}"))
+            .spawn(move || work(&worker, &source, &plan, threads, &command));
+        match spawned {
+            Ok(h) => *lock(&study.worker) = Some(h),
+            Err(e) => study.finish(End::Failed(format!("cannot start its thread: {e}"))),
+        }
+        tracing::info!(id = %study.id, name = %study.name, "study started");
+        Ok(study)
+    }
+
+    /// Remove an ended study (the caller removes its folder).
+    pub fn remove(&self, id: &str) -> Option<Arc<Study>> {
+        let mut studies = lock(&self.studies);
+        let k = studies.iter().position(|s| s.id == id)?;
+        Some(studies.remove(k))
+    }
+
+    /// Refuse new studies from now on.
+    pub fn begin_shutdown(&self) {
+        self.shutting_down.store(true, Ordering::Release);
+    }
+
+    /// Cancel every running study and wait for them (blocking).
+    pub fn cancel_all(&self) {
+        let all = self.list();
+        for s in &all {
+            s.progress.cancel.store(true, Ordering::Relaxed);
+        }
+        for s in &all {
+            if s.status() == StudyStatus::Running {
+                s.cancel(CANCEL_WAIT);
+            }
+        }
+    }
+}
+
+/// The study thread: run, then record how it ended.
+fn work(study: &Study, source: &Source, plan: &Plan, threads: usize, command: &str) {
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        study::execute(
+            source,
+            plan,
+            &study.dir,
+            threads,
+            &study.progress,
+            command,
+            &|_| {},
+        )
+    }));
+    let end = match run {
+        Ok(Ok(outcome)) => End::Done(Box::new(outcome)),
+        Ok(Err(_)) if study.progress.cancel.load(Ordering::Relaxed) => End::Cancelled,
+        Ok(Err(e)) => End::Failed(format!("{e:#}")),
+        Err(_) => End::Failed("the study's thread panicked".into()),
+    };
+    tracing::info!(id = %study.id, status = match &end {
+        End::Done(_) => "done",
+        End::Failed(_) => "failed",
+        _ => "cancelled",
+    }, "study ended");
+    study.finish(end);
+}
+
+fn invalid_body(field: &'static str, message: String) -> StudyError {
+    StudyError::InvalidBody { field, message }
+}
+
+fn invalid_value(field: &'static str, message: String) -> StudyError {
+    StudyError::InvalidValue { field, message }
+}
+
+/// The source, its plan and the command quoted in the report, or why not.
+fn check(
+    req: CreateStudy,
+    max_runs: usize,
+    max_particles: usize,
+) -> Result<(Source, Plan, String), StudyError> {
+    let names = || {
+        BUILTINS
+            .iter()
+            .map(|b| b.name)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (source, command, runs_field) = match (req.builtin, req.spec) {
+        (Some(_), Some(_)) => {
+            return Err(invalid_body(
+                "body",
+                "body: give builtin or spec, not both".into(),
+            ));
+        }
+        (None, None) => {
+            return Err(invalid_body(
+                "body",
+                format!(
+                    "body: give builtin (one of {}) or spec (a study spec)",
+                    names()
+                ),
+            ));
+        }
+        (Some(name), None) => {
+            let b = study::builtin(&name).ok_or_else(|| {
+                invalid_value(
+                    "builtin",
+                    format!("builtin: no built-in study {name:?}; one of {}", names()),
+                )
+            })?;
+            let quick = req.quick.unwrap_or(false);
+            let scale = if quick { Scale::Quick } else { Scale::Full };
+            let command = format!(
+                "POST /api/v1/studies {}",
+                json!({ "builtin": name, "quick": quick })
+            );
+            (Source::Builtin(b, scale), command, "builtin")
+        }
+        (None, Some(spec)) => {
+            if req.quick == Some(true) {
+                return Err(invalid_value(
+                    "quick",
+                    "quick: applies to built-in studies only".into(),
+                ));
+            }
+            let command = format!("POST /api/v1/studies (spec {:?})", spec.name);
+            (Source::Spec(spec), command, "spec.repetitions")
+        }
+    };
+    let is_spec = matches!(source, Source::Spec(_));
+    let plan = source.plan().map_err(|error| StudyError::InvalidSpec {
+        error,
+        prefix: if is_spec { "spec." } else { "builtin." },
+    })?;
+    let runs = plan.runs();
+    if runs > max_runs {
+        return Err(invalid_value(
+            runs_field,
+            format!(
+                "{runs_field}: {} points x {} repetitions = {runs} runs, more than this \
+                 server's limit of {max_runs} runs per study (--max-study-runs)",
+                plan.points.len(),
+                plan.spec.repetitions
+            ),
+        ));
+    }
+    if let Some(p) = plan
+        .points
+        .iter()
+        .find(|p| (p.spec.grid.nx as usize) * (p.spec.grid.ny as usize) > max_particles)
+    {
+        let (nx, ny) = (p.spec.grid.nx, p.spec.grid.ny);
+        let field = match &source {
+            Source::Spec(s)
+                if (s.base.grid.nx as usize) * (s.base.grid.ny as usize) > max_particles =>
+            {
+                "spec.base.grid"
+            }
+            Source::Spec(_) => "spec.vary",
+            _ => "builtin",
+        };
+        return Err(invalid_value(
+            field,
+            format!(
+                "{field}: {nx} x {ny} = {} particles is more than this server's limit of \
+                 {max_particles} per run (--max-particles)",
+                nx as usize * ny as usize
+            ),
+        ));
+    }
+    Ok((source, plan, command))
+}
+
+/// `2025-01-31T12:00:00Z` (UTC, whole seconds).
+pub fn rfc3339(t: SystemTime) -> String {
+    let secs = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dates_are_rfc3339() {
+        assert_eq!(rfc3339(UNIX_EPOCH), "1970-01-01T00:00:00Z");
+        let t = UNIX_EPOCH + Duration::from_secs(951_782_400 + 3661);
+        assert_eq!(rfc3339(t), "2000-02-29T01:01:01Z");
+        let t = UNIX_EPOCH + Duration::from_secs(1_735_689_599);
+        assert_eq!(rfc3339(t), "2024-12-31T23:59:59Z");
+    }
+}
