@@ -60,6 +60,7 @@ info:
     | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session, studies running |
     | 429 | `busy` | a session has too many control operations waiting (64) |
     | 503 | `unavailable` | a session did not answer a control operation within 10 s |
+    | 503 | `store_unavailable` | the run catalogue (SQLite or PostgreSQL) failed; nothing was started |
     | 503 | `shutting_down` | `/readyz`, or a new session or study, while the server shuts down |
 
     Every other error the HTTP layer produces is answered in the same
@@ -171,6 +172,11 @@ tags:
     description: The rest shape of a cloth, found by minimising its energy instead of stepping to rest.
   - name: studies
     description: Start, watch, cancel and delete studies (sweeps of many batch runs), and download their files.
+  - name: runs
+    description: |
+      The catalogue of every session and study, live or ended, kept across
+      restarts (SQLite in the data directory, or a PostgreSQL database that
+      replicas share: `--database`). Ids are never reused.
 
 paths:
   /:
@@ -1127,6 +1133,120 @@ paths:
                   message: 'spec.wind.viscosity: must be 0 for the rest-shape solver (the wind''s force along the surface normal is the gradient of no potential), got 0.5'
                   field: spec.wind.viscosity
 
+  /api/v1/runs:
+    get:
+      tags: [runs]
+      operationId: listRuns
+      summary: List runs, newest first
+      description: |
+        Every session and study from the catalogue, newest first, live or
+        ended, after any number of restarts. Filters combine; a page holds
+        `limit` runs (default 50, at most 500), and `next_cursor`, when not
+        null, is the `cursor` of the next page. Unknown or wrong parameters
+        are 422 `invalid_value` naming the parameter in `field`; a catalogue
+        that cannot be read is 503 `store_unavailable`.
+      parameters:
+        - name: status
+          in: query
+          schema:
+            type: string
+            enum: [running, paused, finished, diverged, stopped, done, failed, cancelled, interrupted]
+        - name: kind
+          in: query
+          schema: { type: string, enum: [session, study] }
+        - name: mode
+          in: query
+          schema: { type: string, enum: [realtime, batch] }
+        - name: since
+          in: query
+          description: Created at or after this UTC time (`2026-01-31` or `2026-01-31T12:00:00Z`).
+          schema: { type: string }
+        - name: cursor
+          in: query
+          description: The `next_cursor` of the previous page.
+          schema: { type: string }
+        - name: limit
+          in: query
+          schema: { type: integer, minimum: 1, maximum: 500, default: 50 }
+      responses:
+        '200':
+          description: A page of runs.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RunList'
+        '422':
+          description: A filter that is unknown or has a wrong value.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: invalid_value, field: kind, message: 'kind: "job" is neither session nor study' }
+        '503':
+          description: The catalogue cannot be read.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /api/v1/runs/{id}:
+    parameters:
+      - $ref: '#/components/parameters/RunId'
+    get:
+      tags: [runs]
+      operationId: getRun
+      summary: One run from the catalogue, with its spec
+      responses:
+        '200':
+          description: The run.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Run'
+        '404':
+          description: No run with this id in the catalogue.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_found, field: id, message: no run s9 }
+        '503':
+          description: The catalogue cannot be read.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /api/v1/runs/{id}/files/{name}:
+    parameters:
+      - $ref: '#/components/parameters/RunId'
+      - $ref: '#/components/parameters/RunFileName'
+    get:
+      tags: [runs]
+      operationId: getRunFile
+      summary: Download a file of a run
+      description: |
+        One of the files the run's `files` lists (a recorded session's
+        `trajectory.xyz`, `series.csv`, `summary.json`; a study's tables,
+        plots and report), sent whole with `Content-Disposition: attachment;
+        filename="{id}-{name}"` and a type by extension. Files are listed
+        once the run has ended. Any other name is 404 (names, never paths).
+      responses:
+        '200':
+          description: The file.
+          content:
+            application/octet-stream:
+              schema:
+                type: string
+                contentEncoding: binary
+        '404':
+          description: No such run, or a name the run did not list.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_found, field: name, message: 'run s1 has no file "x.csv": it has no such file' }
   /api/v1/studies:
     get:
       tags: [studies]
@@ -1386,6 +1506,18 @@ paths:
 
 components:
   parameters:
+    RunId:
+      name: id
+      in: path
+      required: true
+      description: A run's id, session (`s3`, `a.s3`) or study (`st2`).
+      schema: { type: string }
+    RunFileName:
+      name: name
+      in: path
+      required: true
+      description: A name from the run's `files`.
+      schema: { type: string }
     StudyId:
       name: id
       in: path
@@ -1585,6 +1717,9 @@ components:
                 - limit_reached
                 - busy
                 - unavailable
+                - store_unavailable
+                - elsewhere
+                - replica_gone
                 - shutting_down
                 - internal
             message:
@@ -2932,6 +3067,51 @@ components:
           report.md: /api/v1/studies/st1/files/report.md
           series_force_net_y.csv: /api/v1/studies/st1/files/series_force_net_y.csv
 
+    RunList:
+      type: object
+      description: The answer of `GET /api/v1/runs`.
+      required: [runs, next_cursor]
+      properties:
+        runs:
+          type: array
+          items:
+            $ref: '#/components/schemas/Run'
+        next_cursor:
+          type: [string, 'null']
+          description: The `cursor` of the next page; null on the last.
+    Run:
+      type: object
+      description: |
+        A session or study as the catalogue keeps it. `spec` only in `GET
+        /api/v1/runs/{id}`.
+      required: [id, kind, name, status, created, replica, files]
+      properties:
+        id: { type: string }
+        kind: { type: string, enum: [session, study] }
+        mode: { type: string, enum: [realtime, batch], description: A session's mode. }
+        name: { type: string, description: A study's name; empty for a session. }
+        status:
+          type: string
+          description: |
+            `running` until it ends; then a session's `finished`, `diverged`
+            or `stopped`, a study's `done`, `failed` or `cancelled`, or
+            `interrupted` when its server stopped (a crash) before it ended.
+        created: { type: string, description: RFC 3339, UTC. }
+        ended: { type: string, description: RFC 3339, UTC. }
+        replica: { type: string, description: The replica that ran it; empty for a lone server. }
+        observables:
+          type: object
+          additionalProperties: true
+          description: A session's last observables; a study's runs, diverged, wall_time and findings.
+        error: { type: string }
+        files:
+          type: object
+          additionalProperties: { type: string }
+          description: Each file's name and the URL that downloads it.
+        spec:
+          type: object
+          additionalProperties: true
+          description: The cloth spec of a session, the study spec of a study.
     StudyList:
       type: object
       description: The answer of `GET /api/v1/studies`.

@@ -9,10 +9,12 @@
 //!   state, one file per force and per integrator, contact, the rest-shape
 //!   solver, observables, the simulation loop. Deterministic, no I/O.
 //! - [`io`]: file formats: extended XYZ, CSV, the binary stream frame,
-//!   JSON parsing with field paths, atomic writes.
+//!   JSON parsing with field paths, atomic writes, timestamps.
 //! - [`batch`]: a run from a spec to an output folder; the rest shape as
 //!   files.
 //! - [`study`]: sweeps of batch runs, their aggregates, plots and reports.
+//! - [`store`]: the run store, a catalogue of every session and study
+//!   (SQLite in the data directory, or PostgreSQL shared by replicas).
 //! - [`session`]: live sessions as actors (a worker thread per cloth,
 //!   bounded commands, latest-wins frames) and study jobs, each with its
 //!   limits.
@@ -26,4 +28,5 @@ pub mod cloth;
 pub mod io;
 pub mod server;
 pub mod session;
+pub mod store;
 pub mod study;

@@ -7,7 +7,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The floors, lowest first.
-const FLOORS: [&str; 7] = ["cloth", "io", "batch", "study", "session", "server", "cli"];
+const FLOORS: [&str; 8] = [
+    "cloth", "io", "batch", "study", "store", "session", "server", "cli",
+];
 
 fn floor(module: &str) -> Option<usize> {
     FLOORS.iter().position(|f| *f == module)

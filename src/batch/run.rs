@@ -28,6 +28,23 @@ pub enum RunStatus {
     Interrupted,
 }
 
+/// The names of the whole files in a run's folder, sorted (a temporary
+/// file of an atomic write in progress is not one); none if it has no
+/// folder.
+pub fn files_in(dir: &Path) -> Vec<String> {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut names: Vec<String> = entries
+        .filter_map(Result::ok)
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    names.sort();
+    names
+}
+
 /// What `summary.json` holds.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {

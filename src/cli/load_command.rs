@@ -118,11 +118,12 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
             ..Limits::default()
         },
         study_limits: StudyLimits::default(),
+        database: Default::default(),
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica: Default::default(),
     };
-    let (state, _shutdown) = AppState::new(&config);
+    let (state, _shutdown) = AppState::new(&config)?;
     let registry = Arc::clone(&state.registry);
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let addr = listener.local_addr()?;

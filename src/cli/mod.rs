@@ -54,6 +54,8 @@ pub fn init_tracing(format: LogFormat, default_level: &str) {
     }
 }
 
+// Parsed once at start; the size of `serve`'s settings costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Serve the REST API and the WebSocket stream of live sessions.

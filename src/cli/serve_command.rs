@@ -10,6 +10,7 @@ use clap::Args;
 use crate::server::{ReplicaConfig, ServerConfig, serve as run_server};
 use crate::session::Limits;
 use crate::session::study_jobs::StudyLimits;
+use crate::store::Database;
 
 /// Settings of `telar serve`; each also reads an environment variable.
 #[derive(Debug, Args)]
@@ -20,6 +21,17 @@ pub struct ServeArgs {
     /// Where recorded sessions are written (`DIR/sessions/<id>/`).
     #[arg(long, env = "TELAR_DATA_DIR", default_value = "data")]
     pub data_dir: PathBuf,
+    /// The run catalogue: empty for SQLite in the data directory
+    /// (`DIR/telar.db`), `sqlite:PATH`, or `postgres://USER:PASSWORD@HOST:PORT/DB`
+    /// for one that replicas share. Its value is never printed.
+    #[arg(
+        long,
+        env = "TELAR_DATABASE_URL",
+        default_value = "",
+        hide_env_values = true,
+        hide_default_value = true
+    )]
+    pub database: String,
     /// Sessions alive at once.
     #[arg(long, env = "TELAR_MAX_SESSIONS", default_value_t = Limits::default().max_sessions)]
     pub max_sessions: usize,
@@ -110,6 +122,13 @@ pub struct ServeArgs {
 const MAX_WS_SECONDS: u64 = 86_400;
 
 pub fn serve(a: ServeArgs) -> ExitCode {
+    let database = match Database::parse(&a.database) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("telar serve: --database: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let config = ServerConfig {
         addr: a.addr,
         data_dir: a.data_dir,
@@ -136,6 +155,7 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             max_particles: a.max_particles,
             threads: a.study_threads,
         },
+        database,
         allowed_origins: a.allow_origin,
         allowed_hosts: a.allow_host,
         replica: ReplicaConfig {

@@ -8,7 +8,7 @@
 //!
 //! Slicing changes only where a caller may stop: `advance(a)` then
 //! `advance(b)` is `advance(a + b)` to the bit, since `advance(n)` is `n`
-//! calls of `step` (`tests/determinism.rs`).
+//! calls of `step` (`tests/physics/determinism.rs`).
 
 use std::time::{Duration, Instant};
 

@@ -21,7 +21,7 @@ pub struct StableDt {
 /// symplectic Euler and velocity Verlet are stable for `omega dt < 2`, RK4
 /// for `omega dt < 2 sqrt 2`, and the report's Beeman (Adams-Moulton
 /// corrector) for `omega dt < sqrt 3` (the largest root of its step matrix
-/// reaches 1 there; `tests/stability.rs` checks both sides). Linear drag and spring dampers bound the step by
+/// reaches 1 there; `tests/physics/stability.rs` checks both sides). Linear drag and spring dampers bound the step by
 /// `dt < 2 m / (c + k_f + 2 kd_max)` in the same way.
 #[allow(clippy::too_many_arguments)]
 pub fn stable_dt(

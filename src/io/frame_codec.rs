@@ -59,7 +59,7 @@ pub struct Decoded {
 /// Decode a frame; `Err` names what is wrong. A frame must be exactly as
 /// long as its fields make it, with no reserved bit set (`api/stream.md`);
 /// the viewer's decoder (`static/frame_codec.js`) takes and refuses the
-/// same frames (`tests/frame_fixture.rs`).
+/// same frames (`tests/cli/frame_fixture.rs`).
 pub fn decode(bytes: &[u8]) -> Result<Decoded, String> {
     if bytes.len() < HEADER_LEN {
         return Err(format!(

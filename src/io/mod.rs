@@ -5,6 +5,7 @@ pub mod atomic;
 pub mod csv;
 pub mod frame_codec;
 pub mod json;
+pub mod timestamp;
 pub mod xyz;
 
 use std::fmt::Write as _;

@@ -89,6 +89,11 @@ impl From<SessionError> for ApiError {
             SessionError::Busy(_) => {
                 ApiError::new(StatusCode::TOO_MANY_REQUESTS, "busy", e.to_string())
             }
+            SessionError::Store(_) => ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "store_unavailable",
+                e.to_string(),
+            ),
             SessionError::Gone(_) => ApiError::new(
                 StatusCode::SERVICE_UNAVAILABLE,
                 "unavailable",

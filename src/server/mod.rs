@@ -5,12 +5,14 @@
 mod assets;
 mod equilibrium_route;
 mod error;
+mod file_download;
 mod guard;
 mod json;
 pub mod listen;
 mod offload;
 pub mod replica;
 mod routes;
+mod runs_route;
 mod studies;
 mod ws;
 mod ws_close;
@@ -29,6 +31,7 @@ pub use replica::ReplicaConfig;
 
 use crate::session::study_jobs::{StudyLimits, StudyRegistry};
 use crate::session::{Limits, Registry};
+use crate::store::{Database, Store, StoreError};
 
 /// How the server runs.
 #[derive(Debug, Clone)]
@@ -37,6 +40,8 @@ pub struct ServerConfig {
     pub data_dir: PathBuf,
     pub limits: Limits,
     pub study_limits: StudyLimits,
+    /// Where the run catalogue is (`--database`).
+    pub database: Database,
     /// Origins allowed on the WebSocket upgrade besides the server's own
     /// (`scheme://host[:port]`, or `*` for any).
     pub allowed_origins: Vec<String>,
@@ -53,6 +58,8 @@ pub struct AppState {
     pub registry: Arc<Registry>,
     /// Studies started over REST.
     pub studies: Arc<StudyRegistry>,
+    /// The catalogue of every run, live or ended.
+    pub store: Arc<Store>,
     pub allowed_origins: Arc<Vec<String>>,
     /// Cross-site protection: which hosts and origins may talk to us.
     pub guard: Arc<guard::Guard>,
@@ -68,21 +75,27 @@ pub struct AppState {
 }
 
 impl AppState {
-    /// State for a server with these settings; `shutdown` is the sender
-    /// that starts its shutdown.
-    pub fn new(config: &ServerConfig) -> (Self, watch::Sender<bool>) {
+    /// State for a server with these settings, its catalogue opened (and
+    /// migrated); `shutdown` is the sender that starts its shutdown.
+    /// Blocks while the catalogue opens.
+    pub fn new(config: &ServerConfig) -> Result<(Self, watch::Sender<bool>), StoreError> {
+        let store = Arc::new(Store::open(&config.database, &config.data_dir)?);
         let (tx, rx) = watch::channel(false);
+        let replica = config.replica.name.as_deref();
         let state = Self {
             registry: Arc::new(Registry::new(
                 config.limits.clone(),
                 &config.data_dir,
-                &config.replica.id_prefix(),
+                replica,
+                Arc::clone(&store),
             )),
             studies: Arc::new(StudyRegistry::new(
                 &config.study_limits,
                 &config.data_dir,
-                &config.replica.id_prefix(),
+                replica,
+                Arc::clone(&store),
             )),
+            store,
             allowed_origins: Arc::new(config.allowed_origins.clone()),
             guard: Arc::new(guard::Guard::new(
                 config.addr,
@@ -98,7 +111,7 @@ impl AppState {
             connections: Arc::new(listen::ConnectionStats::default()),
             shutdown: rx,
         };
-        (state, tx)
+        Ok((state, tx))
     }
 }
 
@@ -166,8 +179,23 @@ const DRAIN_WAIT: Duration = Duration::from_secs(1);
 pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let local = listener.local_addr()?;
-    let (state, shutdown_tx) = AppState::new(&config);
-    tracing::info!(addr = %local, data_dir = %config.data_dir.display(), "telar serving");
+    let (state, shutdown_tx) = AppState::new(&config)?;
+    let replica = config.replica.name.clone().unwrap_or_default();
+    let interrupted = state
+        .store
+        .interrupt_running(&replica, &crate::io::timestamp::now())?;
+    if !interrupted.is_empty() {
+        tracing::warn!(
+            runs = ?interrupted,
+            "runs left running by an earlier server are marked interrupted"
+        );
+    }
+    tracing::info!(
+        addr = %local,
+        data_dir = %config.data_dir.display(),
+        catalogue = %config.database.describe(&config.data_dir),
+        "telar serving"
+    );
     eprintln!("telar: listening on http://{local}");
     let reaper = tokio::spawn(reap_idle(state.clone()));
     let registry = Arc::clone(&state.registry);

@@ -1,5 +1,5 @@
 //! REST routes under `/api/v1`, health and metrics. The table in
-//! [`routes`] is the router; `tests/openapi.rs` checks it against
+//! [`routes`] is the router; `tests/server/openapi.rs` checks it against
 //! `api/openapi.yaml`.
 
 use std::fmt::Write as _;
@@ -18,7 +18,7 @@ use serde_json::{Value, json};
 use super::json::ApiJson;
 use super::offload::blocking;
 use super::replica::ReplicaView;
-use super::{ApiError, AppState, equilibrium_route, studies, ws};
+use super::{ApiError, AppState, equilibrium_route, runs_route, studies, ws};
 use crate::session::{
     Ack, Control, CreateRequest, DragTo, GridPoint, Live, Mode, Session, Status, WindChange,
 };
@@ -59,6 +59,13 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
             "post",
             "/api/v1/equilibrium",
             post(equilibrium_route::equilibrium),
+        ),
+        ("get", "/api/v1/runs", get(runs_route::list)),
+        ("get", "/api/v1/runs/{id}", get(runs_route::get_one)),
+        (
+            "get",
+            "/api/v1/runs/{id}/files/{name}",
+            get(runs_route::file),
         ),
         ("get", "/api/v1/studies", get(studies::list)),
         ("post", "/api/v1/studies", post(studies::create)),
@@ -429,18 +436,14 @@ async fn frame(
 
 /// The files a recorded session may serve, by name (never a path from the
 /// request).
-const FILES: [(&str, &str); 3] = [
-    ("trajectory.xyz", "chemical/x-xyz"),
-    ("series.csv", "text/csv"),
-    ("summary.json", "application/json"),
-];
+const FILES: [&str; 3] = ["trajectory.xyz", "series.csv", "summary.json"];
 
 async fn file(
     State(state): State<AppState>,
     Path((id, name)): Path<(String, String)>,
 ) -> Result<Response, ApiError> {
     let s = session(&state, &id)?;
-    let Some(&(name, mime)) = FILES.iter().find(|(n, _)| *n == name) else {
+    let Some(&name) = FILES.iter().find(|n| **n == name) else {
         return Err(ApiError::not_found(format!(
             "no file {name:?}; the files are trajectory.xyz, series.csv and summary.json"
         ))
@@ -457,16 +460,5 @@ async fn file(
             format!("summary.json is written when session {id} ends"),
         ));
     }
-    let bytes = tokio::fs::read(dir.join(name))
-        .await
-        .map_err(|e| ApiError::not_found(format!("{name} of session {id}: {e}")))?;
-    let disposition = format!("attachment; filename=\"{id}-{name}\"");
-    Ok((
-        [
-            (header::CONTENT_TYPE, mime.to_string()),
-            (header::CONTENT_DISPOSITION, disposition),
-        ],
-        bytes,
-    )
-        .into_response())
+    super::file_download::send(&dir, &id, name).await
 }

@@ -37,6 +37,11 @@ impl From<StudyError> for ApiError {
             StudyError::LimitReached(message) => {
                 ApiError::new(StatusCode::TOO_MANY_REQUESTS, "limit_reached", message)
             }
+            StudyError::Store(message) => ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "store_unavailable",
+                format!("the run store: {message}"),
+            ),
             StudyError::ShuttingDown => ApiError::new(
                 StatusCode::SERVICE_UNAVAILABLE,
                 "shutting_down",
@@ -183,24 +188,12 @@ pub async fn delete(
         let _ = tokio::task::spawn_blocking(move || c.cancel(CANCEL_WAIT)).await;
         return Ok(Json(view(&s)));
     }
-    let s = state
-        .studies
-        .remove(&id)
+    let studies = Arc::clone(&state.studies);
+    let wanted = id.clone();
+    let s = super::offload::blocking(move || studies.remove(&wanted))
+        .await?
         .ok_or_else(|| ApiError::not_found(format!("no study {id}")).with_field("id"))?;
-    let _ = tokio::fs::remove_dir_all(&s.dir).await;
     Ok(Json(view(&s)))
-}
-
-/// Content type of a study's file, by its extension.
-fn content_type(name: &str) -> &'static str {
-    match name.rsplit_once('.').map(|(_, ext)| ext) {
-        Some("csv") => "text/csv",
-        Some("svg") => "image/svg+xml",
-        Some("png") => "image/png",
-        Some("md") => "text/markdown",
-        Some("json") => "application/json",
-        _ => "application/octet-stream",
-    }
 }
 
 pub async fn file(
@@ -227,30 +220,5 @@ pub async fn file(
             ApiError::not_found(format!("study {id} has no file {name:?}")).with_field("name"),
         );
     };
-    let bytes = tokio::fs::read(s.dir.join(name))
-        .await
-        .map_err(|e| ApiError::not_found(format!("{name} of study {id}: {e}")))?;
-    let disposition = format!("attachment; filename=\"{id}-{name}\"");
-    Ok((
-        [
-            (header::CONTENT_TYPE, content_type(name).to_string()),
-            (header::CONTENT_DISPOSITION, disposition),
-        ],
-        bytes,
-    )
-        .into_response())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn file_types_follow_the_extension() {
-        assert_eq!(content_type("series_kinetic.csv"), "text/csv");
-        assert_eq!(content_type("a.svg"), "image/svg+xml");
-        assert_eq!(content_type("a.png"), "image/png");
-        assert_eq!(content_type("report.md"), "text/markdown");
-        assert_eq!(content_type("summary.json"), "application/json");
-    }
+    super::file_download::send(&s.dir, &id, name).await
 }

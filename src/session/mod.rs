@@ -26,6 +26,7 @@ use tokio::sync::{broadcast, oneshot, watch};
 pub use frame::{Event, Frame, Status};
 
 use crate::cloth::{ClothSpec, Observables, Params, SpecError};
+use crate::store::{RunKind, RunRecord, Store};
 
 /// Server limits. Every one is a command-line flag and an environment
 /// variable of `telar serve`.
@@ -97,6 +98,15 @@ pub enum Mode {
     Realtime,
     /// As fast as possible for the spec's run length.
     Batch,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Realtime => "realtime",
+            Mode::Batch => "batch",
+        }
+    }
 }
 
 /// The body of `POST /api/v1/sessions`.
@@ -219,6 +229,9 @@ pub enum SessionError {
     Busy(String),
     #[error("session {0} did not answer")]
     Gone(String),
+    /// The run store failed (the session was not started).
+    #[error("the run store: {0}")]
+    Store(String),
 }
 
 pub(crate) struct Command {
@@ -374,22 +387,27 @@ pub struct Registry {
     sessions: Mutex<HashMap<String, Arc<Session>>>,
     pub limits: Limits,
     pub data_dir: PathBuf,
-    next_id: AtomicU64,
     /// Put before every id: this replica's name and a dot, or nothing.
     id_prefix: String,
+    /// The catalogue every session is a row of.
+    pub store: Arc<Store>,
+    /// This replica's name in the catalogue (empty when alone).
+    replica: String,
     pub counters: Counters,
     shutting_down: AtomicBool,
 }
 
 impl Registry {
-    /// A registry whose ids are `{id_prefix}s1`, `{id_prefix}s2`, ...
-    pub fn new(limits: Limits, data_dir: &Path, id_prefix: &str) -> Self {
+    /// A registry whose ids are `{replica}.s{n}` (or `s{n}` alone), `n`
+    /// from the store's counter, so never one used before.
+    pub fn new(limits: Limits, data_dir: &Path, replica: Option<&str>, store: Arc<Store>) -> Self {
         Self {
             sessions: Mutex::new(HashMap::new()),
             limits,
             data_dir: data_dir.to_path_buf(),
-            next_id: AtomicU64::new(1),
-            id_prefix: id_prefix.to_string(),
+            id_prefix: replica.map(|r| format!("{r}.")).unwrap_or_default(),
+            store,
+            replica: replica.unwrap_or_default().to_string(),
             counters: Counters::default(),
             shutting_down: AtomicBool::new(false),
         }
@@ -440,11 +458,14 @@ impl Registry {
                 ),
             ));
         }
-        let id = format!(
-            "{}s{}",
-            self.id_prefix,
-            self.next_id.fetch_add(1, Ordering::Relaxed)
-        );
+        let id = self
+            .store
+            .fresh_id(
+                "session",
+                &format!("{}s", self.id_prefix),
+                &self.data_dir.join("sessions"),
+            )
+            .map_err(|e| SessionError::Store(e.to_string()))?;
         let recording = req.record.then(|| self.data_dir.join("sessions").join(&id));
         let mut sessions = lock(&self.sessions);
         if sessions.len() >= self.limits.max_sessions {
@@ -460,7 +481,19 @@ impl Registry {
                 self.limits.max_total_particles
             )));
         }
-        let session = worker::start(id.clone(), req, params, recording);
+        let row = RunRecord::started(
+            &id,
+            RunKind::Session,
+            Some(req.mode.name()),
+            "",
+            serde_json::to_value(&req.spec).unwrap_or_default(),
+            &self.replica,
+            recording.as_ref().map(|_| format!("sessions/{id}")),
+        );
+        self.store
+            .insert(&row)
+            .map_err(|e| SessionError::Store(e.to_string()))?;
+        let session = worker::start(id.clone(), req, params, recording, Arc::clone(&self.store));
         sessions.insert(id, Arc::clone(&session));
         drop(sessions);
         self.counters

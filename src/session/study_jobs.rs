@@ -13,15 +13,17 @@
 //! ended one drops it from the list (its caller removes its folder).
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use crate::cloth::SpecError;
+use crate::io::timestamp;
+use crate::store::{RunEnd, RunKind, RunRecord, Store};
 use crate::study::{self, BUILTINS, Outcome, Plan, Progress, Scale, Source, StudySpec};
 
 /// How long a cancel waits for a study's thread to end.
@@ -78,6 +80,8 @@ pub enum StudyError {
     LimitReached(String),
     /// The server is shutting down.
     ShuttingDown,
+    /// The run store failed (the study was not started).
+    Store(String),
 }
 
 impl std::fmt::Display for StudyError {
@@ -88,6 +92,7 @@ impl std::fmt::Display for StudyError {
             | StudyError::LimitReached(message) => f.write_str(message),
             StudyError::InvalidSpec { error, .. } => write!(f, "the study does not check: {error}"),
             StudyError::ShuttingDown => f.write_str("the server is shutting down"),
+            StudyError::Store(e) => write!(f, "the run store: {e}"),
         }
     }
 }
@@ -152,6 +157,8 @@ pub struct Study {
     pub progress: Progress,
     end: Mutex<End>,
     worker: Mutex<Option<JoinHandle<()>>>,
+    /// The catalogue, told how the study ended.
+    store: Arc<Store>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -185,7 +192,38 @@ impl Study {
     fn finish(&self, end: End) {
         let mut e = lock(&self.end);
         if matches!(*e, End::Running) {
+            self.catalogue_end(&end);
             *e = end;
+        }
+    }
+
+    /// Write the study's end to the catalogue: status, outcome, files.
+    fn catalogue_end(&self, end: &End) {
+        let (status, observables, files, error) = match end {
+            End::Running => return,
+            End::Done(o) => (
+                StudyStatus::Done,
+                Some(json!({
+                    "runs": o.runs,
+                    "diverged": o.diverged,
+                    "wall_time": o.wall_time,
+                    "findings": o.findings,
+                })),
+                o.files.clone(),
+                None,
+            ),
+            End::Failed(e) => (StudyStatus::Failed, None, Vec::new(), Some(e.clone())),
+            End::Cancelled => (StudyStatus::Cancelled, None, Vec::new(), None),
+        };
+        let end = RunEnd {
+            status: status.name().to_string(),
+            ended: timestamp::now(),
+            observables,
+            files,
+            error,
+        };
+        if let Err(e) = self.store.finish(&self.id, &end) {
+            tracing::error!(id = %self.id, "cannot record the study's end in the catalogue: {e}");
         }
     }
 
@@ -219,15 +257,23 @@ pub struct StudyRegistry {
     pub threads: usize,
     /// `<data_dir>/studies`.
     pub dir: PathBuf,
-    next_id: AtomicU64,
     /// Put before every id: this replica's name and a dot, or nothing.
     id_prefix: String,
+    /// This replica's name in the catalogue (empty when alone).
+    replica: String,
+    store: Arc<Store>,
     shutting_down: AtomicBool,
 }
 
 impl StudyRegistry {
-    /// A registry whose ids are `{id_prefix}st1`, `{id_prefix}st2`, ...
-    pub fn new(limits: &StudyLimits, data_dir: &std::path::Path, id_prefix: &str) -> Self {
+    /// A registry whose ids are `{replica}.st{n}` (or `st{n}` alone), `n`
+    /// from the store's counter, so never one used before.
+    pub fn new(
+        limits: &StudyLimits,
+        data_dir: &std::path::Path,
+        replica: Option<&str>,
+        store: Arc<Store>,
+    ) -> Self {
         let threads = if limits.threads == 0 {
             std::thread::available_parallelism().map_or(1, |n| n.get())
         } else {
@@ -241,8 +287,9 @@ impl StudyRegistry {
             max_particles: limits.max_particles,
             threads,
             dir: data_dir.join("studies"),
-            next_id: AtomicU64::new(1),
-            id_prefix: id_prefix.to_string(),
+            id_prefix: replica.map(|r| format!("{r}.")).unwrap_or_default(),
+            replica: replica.unwrap_or_default().to_string(),
+            store,
             shutting_down: AtomicBool::new(false),
         }
     }
@@ -262,13 +309,13 @@ impl StudyRegistry {
         if self.shutting_down.load(Ordering::Acquire) {
             return Err(StudyError::ShuttingDown);
         }
-        let id = format!(
-            "{}st{}",
-            self.id_prefix,
-            self.next_id.fetch_add(1, Ordering::Relaxed)
-        );
+        let id = self
+            .store
+            .fresh_id("study", &format!("{}st", self.id_prefix), &self.dir)
+            .map_err(|e| StudyError::Store(e.to_string()))?;
         let dir = self.dir.join(&id);
-        let dropped;
+        let dropped_at;
+        let mut dropped = None;
         let study = {
             let mut studies = lock(&self.studies);
             let running = studies
@@ -281,12 +328,12 @@ impl StudyRegistry {
                          (--max-studies-running); wait for one to end or delete it"
                 )));
             }
-            dropped = if studies.len() >= self.max_kept {
+            dropped_at = if studies.len() >= self.max_kept {
                 match studies
                     .iter()
                     .position(|s| s.status() != StudyStatus::Running)
                 {
-                    Some(k) => Some(studies.remove(k)),
+                    Some(k) => Some(k),
                     None => {
                         return Err(StudyError::LimitReached(format!(
                             "{} studies are kept, this server's limit \
@@ -304,22 +351,35 @@ impl StudyRegistry {
                 id: id.clone(),
                 name: plan.spec.name.clone(),
                 title: plan.spec.title.clone(),
-                created: rfc3339(SystemTime::now()),
+                created: timestamp::now(),
                 threads: self.threads,
                 dir: dir.clone(),
                 progress,
                 end: Mutex::new(End::Running),
                 worker: Mutex::new(None),
+                store: Arc::clone(&self.store),
             });
+            self.store
+                .insert(&RunRecord::started(
+                    &id,
+                    RunKind::Study,
+                    None,
+                    &plan.spec.name,
+                    serde_json::to_value(&plan.spec).unwrap_or_default(),
+                    &self.replica,
+                    Some(format!("studies/{id}")),
+                ))
+                .map_err(|e| StudyError::Store(e.to_string()))?;
+            if let Some(k) = dropped_at {
+                dropped = Some(studies.remove(k));
+            }
             studies.push(Arc::clone(&study));
             study
         };
         if let Some(old) = dropped {
             tracing::info!(id = %old.id, "dropping the oldest ended study");
-            let _ = std::fs::remove_dir_all(&old.dir);
+            self.forget(&old);
         }
-        // A folder left by an earlier server under the same id goes first.
-        let _ = std::fs::remove_dir_all(&dir);
         let worker = Arc::clone(&study);
         let threads = self.threads;
         let spawned = std::thread::Builder::new()
@@ -333,11 +393,24 @@ impl StudyRegistry {
         Ok(study)
     }
 
-    /// Remove an ended study (the caller removes its folder).
+    /// Remove an ended study: from the list, the catalogue and the disk
+    /// (blocking).
     pub fn remove(&self, id: &str) -> Option<Arc<Study>> {
-        let mut studies = lock(&self.studies);
-        let k = studies.iter().position(|s| s.id == id)?;
-        Some(studies.remove(k))
+        let study = {
+            let mut studies = lock(&self.studies);
+            let k = studies.iter().position(|s| s.id == id)?;
+            studies.remove(k)
+        };
+        self.forget(&study);
+        Some(study)
+    }
+
+    /// Drop an ended study's row and folder.
+    fn forget(&self, study: &Study) {
+        if let Err(e) = self.store.remove(&study.id) {
+            tracing::error!(id = %study.id, "cannot remove the study from the catalogue: {e}");
+        }
+        let _ = std::fs::remove_dir_all(&study.dir);
     }
 
     /// Refuse new studies from now on.
@@ -491,40 +564,4 @@ fn check(
         ));
     }
     Ok((source, plan, command))
-}
-
-/// `2025-01-31T12:00:00Z` (UTC, whole seconds).
-pub fn rfc3339(t: SystemTime) -> String {
-    let secs = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn dates_are_rfc3339() {
-        assert_eq!(rfc3339(UNIX_EPOCH), "1970-01-01T00:00:00Z");
-        let t = UNIX_EPOCH + Duration::from_secs(951_782_400 + 3661);
-        assert_eq!(rfc3339(t), "2000-02-29T01:01:01Z");
-        let t = UNIX_EPOCH + Duration::from_secs(1_735_689_599);
-        assert_eq!(rfc3339(t), "2024-12-31T23:59:59Z");
-    }
 }

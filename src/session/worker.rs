@@ -17,6 +17,7 @@ use super::{
 use crate::batch::run::{Recorder, RunStatus};
 use crate::cloth::checker::Checker;
 use crate::cloth::{ClothSpec, Observer, Params, RestDetector, Simulation, Slicer};
+use crate::store::{RunEnd, Store};
 
 /// Control operations that may wait for a worker.
 const COMMAND_QUEUE: usize = 64;
@@ -28,6 +29,7 @@ pub(super) fn start(
     req: CreateRequest,
     params: Params,
     recording: Option<PathBuf>,
+    store: Arc<Store>,
 ) -> Arc<Session> {
     let (tx, rx) = sync_channel(COMMAND_QUEUE);
     let (frame_tx, frame_rx) = watch::channel(None);
@@ -91,6 +93,7 @@ pub(super) fn start(
         topology: 0,
         slicer: Slicer::default(),
         resets: 0,
+        store,
     };
     let handle = std::thread::Builder::new()
         .name(format!("telar-{id}"))
@@ -134,6 +137,8 @@ struct Worker {
     slicer: Slicer,
     /// Resets applied so far (a reset cuts a frame short).
     resets: u64,
+    /// The catalogue, told how the session ended.
+    store: Arc<Store>,
 }
 
 /// How a frame's or chunk's steps went.
@@ -407,12 +412,37 @@ impl Worker {
             step = self.sim.step_index(),
             "session ended"
         );
+        self.catalogue_end(status, reason.clone());
         self.set_status(status, reason);
         // Answer whatever is still queued.
         while let Ok(c) = self.commands.try_recv() {
             let _ = c
                 .reply
                 .send(Err(SessionError::Ended(self.id.clone(), status.name())));
+        }
+    }
+
+    /// Write the session's end to the catalogue: status, the last frame's
+    /// observables, the files its folder holds.
+    fn catalogue_end(&self, status: Status, reason: Option<String>) {
+        let observables = lock(&self.live)
+            .latest
+            .as_ref()
+            .and_then(|o| serde_json::to_value(o).ok());
+        let files = self
+            .recording
+            .as_ref()
+            .map(|dir| crate::batch::run::files_in(dir))
+            .unwrap_or_default();
+        let end = RunEnd {
+            status: status.name().to_string(),
+            ended: crate::io::timestamp::now(),
+            observables,
+            files,
+            error: (status != Status::Finished).then_some(reason).flatten(),
+        };
+        if let Err(e) = self.store.finish(&self.id, &end) {
+            tracing::error!(id = %self.id, "cannot record the session's end in the catalogue: {e}");
         }
     }
 

@@ -1,6 +1,14 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod postgres;
+pub mod raw;
+pub mod ws_raw;
+
+/// Held by every test that measures wall-clock pace or CPU time, or that
+/// keeps cores busy while another measures (one at a time per binary).
+pub static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 use telar::cloth::spec::{ClothSpec, Method, Orientation, PinPreset};
 use telar::cloth::{Params, Simulation};
 
@@ -229,11 +237,12 @@ fn serve_config(
         data_dir: data.path().to_path_buf(),
         limits,
         study_limits,
+        database: Default::default(),
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica,
     };
-    let (state, shutdown) = AppState::new(&config);
+    let (state, shutdown) = AppState::new(&config).expect("open the catalogue");
     tokio::spawn(serve_app(
         listener,
         state,
@@ -288,27 +297,49 @@ pub fn cpu_load(pid: u32, window: std::time::Duration) -> f64 {
     (cpu_seconds(pid) - c0) / t0.elapsed().as_secs_f64()
 }
 
+/// The wire spec of a live session: an `n x n` vertical cloth pinned at
+/// its top edge, stiffness 2000, damping 0.5, Beeman at dt 1e-3, 100 s.
+pub fn live_spec(n: u32) -> serde_json::Value {
+    serde_json::json!({
+        "version": 1,
+        "grid": { "nx": n, "ny": n, "spacing": 0.1, "orientation": "vertical" },
+        "springs": { "topology": 8, "stiffness": 2000 },
+        "damping": 0.5,
+        "pins": { "preset": "top_edge" },
+        "integrator": { "method": "beeman", "dt": 1e-3 },
+        "run": { "duration": 100.0, "record_interval": 0.01 }
+    })
+}
+
+/// The value of `name` in `GET /metrics`.
+pub async fn metric(client: &reqwest::Client, base: &str, name: &str) -> f64 {
+    let body = client
+        .get(format!("{base}/metrics"))
+        .send()
+        .await
+        .expect("metrics")
+        .text()
+        .await
+        .expect("text");
+    body.lines()
+        .find_map(|l| l.strip_prefix(name)?.strip_prefix(' '))
+        .unwrap_or_else(|| panic!("{name} in /metrics:\n{body}"))
+        .trim()
+        .parse()
+        .expect("a number")
+}
+
 /// Wait (up to 20 s) until the gauge `name` in `/metrics` reads `value`.
 pub async fn wait_for_metric(client: &reqwest::Client, base: &str, name: &str, value: u64) {
     let start = std::time::Instant::now();
     loop {
-        let text = client
-            .get(format!("{base}/metrics"))
-            .send()
-            .await
-            .expect("metrics")
-            .text()
-            .await
-            .expect("text");
-        let now = text
-            .lines()
-            .find_map(|l| l.strip_prefix(name)?.strip_prefix(' ')?.parse::<u64>().ok());
-        if now == Some(value) {
+        let now = metric(client, base, name).await;
+        if now == value as f64 {
             return;
         }
         assert!(
             start.elapsed() < std::time::Duration::from_secs(20),
-            "{name} reaches {value}: {now:?}"
+            "{name} reaches {value}: {now}"
         );
         tokio::time::sleep(std::time::Duration::from_millis(50)).await;
     }

@@ -1,6 +1,6 @@
 // The viewer's frame decoder (static/frame_codec.js), in node without a
 // browser, against frames that the server's own encoder wrote
-// (tests/e2e/fixtures/frames.json, from tests/frame_fixture.rs, which also
+// (tests/e2e/fixtures/frames.json, from tests/cli/frame_fixture.rs, which also
 // checks that the committed file is what io::frame_codec writes now).
 
 import { test } from "node:test";

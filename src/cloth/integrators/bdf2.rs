@@ -64,7 +64,7 @@
 //! load such as gravity shifts both terms alike). The springs make the
 //! cloth nonlinear, so this holds there up to the linearisation.
 //!
-//! Measured (`tests/bdf2.rs`): a damped oscillator at `omega h = 0.1`
+//! Measured (`tests/physics/bdf2.rs`): a damped oscillator at `omega h = 0.1`
 //! with damping ratio 0.5 gains 4.6e-4 of its energy in a step where its
 //! velocity is near zero, while its G-energy falls at every step; on the
 //! report's set-ups (K up to 1e5, dt 1e-3 and 1e-2) both E and G fall at

@@ -28,7 +28,7 @@
 //! Energy: with a convex elastic energy, exact backward Euler loses
 //! `h v1^T C v1 + |dv|_M^2 / 2` per step and never gains; the linearised
 //! step keeps this up to the linearisation and the CG residual, as
-//! `tests/implicit.rs` checks on the report's set-ups.
+//! `tests/physics/implicit.rs` checks on the report's set-ups.
 //!
 //! The solve runs on one thread, particles in flat order (the step count,
 //! not the step, is what large steps cut); the force evaluation is the

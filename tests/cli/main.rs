@@ -1,0 +1,8 @@
+//! The command line: `telar run` and the other commands, the examples,
+//! and the frame fixture the viewer's test reads.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod frame_fixture;
+mod run_cli;

@@ -1,0 +1,21 @@
+//! The service against a real server (spawned `telar serve`, or the app
+//! in process on 127.0.0.1:0): the contract and `api/openapi.yaml`, bad
+//! requests, cross-site protection, connections, replicas, studies,
+//! equilibrium solves, the stream's frames and protocol, shutdown.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod bad_requests;
+mod catalogue;
+mod connections;
+mod contract;
+mod cross_site;
+mod equilibrium;
+mod openapi;
+mod replicas;
+mod runs;
+mod shutdown;
+mod studies;
+mod ws_frames;
+mod ws_protocol;

@@ -1,0 +1,286 @@
+//! Runs outlive the process, against a real `telar serve` on SQLite and on
+//! PostgreSQL: a recorded batch run, a realtime run with control
+//! operations and a study, then a restart on the same data directory. All
+//! three are listed with their files byte-identical; a new run gets a new
+//! id and touches none of the old files.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use serde_json::{Value, json};
+
+use crate::common;
+use crate::common::postgres::Postgres;
+
+fn batch_spec() -> Value {
+    json!({
+        "version": 1,
+        "grid": { "nx": 6, "ny": 5, "spacing": 0.1, "orientation": "vertical" },
+        "springs": { "topology": 8, "stiffness": 2000 },
+        "damping": 0.5,
+        "pins": { "preset": "top_edge" },
+        "integrator": { "method": "beeman", "dt": 1e-3 },
+        "run": { "duration": 0.2, "record_interval": 0.05 }
+    })
+}
+
+/// A two-run study of a small cloth.
+fn small_study() -> Value {
+    let mut base = batch_spec();
+    base["run"]["duration"] = json!(0.1);
+    json!({
+        "version": 1,
+        "name": "tiny",
+        "base": base,
+        "vary": [{ "parameter": "damping", "values": [0.2, 0.8] }]
+    })
+}
+
+async fn post(client: &reqwest::Client, url: String, body: Value) -> Value {
+    let r = client.post(&url).json(&body).send().await.expect("post");
+    let status = r.status();
+    let v: Value = r.json().await.expect("json");
+    assert!(status.is_success(), "POST {url}: {status} {v}");
+    v
+}
+
+/// Poll `url` until its `status` is `want` (20 s at most).
+async fn wait_status(client: &reqwest::Client, url: &str, want: &str) -> Value {
+    let start = Instant::now();
+    loop {
+        let v = common::get_json(client, url.to_string()).await;
+        if v["status"] == want {
+            return v;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "{url} never {want}: {v}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Every run's files, downloaded through `/api/v1/runs`.
+async fn downloads(client: &reqwest::Client, base: &str) -> BTreeMap<String, Vec<u8>> {
+    let list = common::get_json(client, format!("{base}/api/v1/runs")).await;
+    let mut out = BTreeMap::new();
+    for run in list["runs"].as_array().expect("runs") {
+        for (name, url) in run["files"].as_object().expect("files") {
+            let r = client
+                .get(format!("{base}{}", url.as_str().expect("url")))
+                .send()
+                .await
+                .expect("get");
+            assert_eq!(r.status(), 200, "{url}");
+            let id = run["id"].as_str().expect("id");
+            out.insert(
+                format!("{id}/{name}"),
+                r.bytes().await.expect("bytes").to_vec(),
+            );
+        }
+    }
+    out
+}
+
+/// Every file under `dir/sessions` and `dir/studies`, by path.
+fn files_on_disk(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut todo = vec![dir.join("sessions"), dir.join("studies")];
+    while let Some(d) = todo.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.expect("a directory entry").path();
+            if p.is_dir() {
+                todo.push(p);
+            } else {
+                let rel = p
+                    .strip_prefix(dir)
+                    .expect("under dir")
+                    .display()
+                    .to_string();
+                out.insert(rel, std::fs::read(&p).expect("read"));
+            }
+        }
+    }
+    out
+}
+
+fn listed(list: &Value) -> BTreeMap<String, String> {
+    list["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| {
+            (
+                r["id"].as_str().expect("id").to_string(),
+                r["status"].as_str().expect("status").to_string(),
+            )
+        })
+        .collect()
+}
+
+/// `embedded`: whether the catalogue is the data directory's SQLite file.
+async fn restart_keeps_every_run(args: &[&str], embedded: bool) {
+    let data = tempfile::tempdir().expect("tempdir");
+    let client = reqwest::Client::new();
+    let (child, base) = common::spawn_server_with(data.path(), args);
+    let mut child = common::Guard(child);
+
+    let sessions = format!("{base}/api/v1/sessions");
+    let batch = post(
+        &client,
+        sessions.clone(),
+        json!({ "spec": batch_spec(), "mode": "batch", "record": true }),
+    )
+    .await;
+    let batch_id = batch["id"].as_str().expect("id").to_string();
+    let live = post(
+        &client,
+        sessions.clone(),
+        json!({ "spec": batch_spec(), "speed": 0.5 }),
+    )
+    .await;
+    let live_id = live["id"].as_str().expect("id").to_string();
+    let control = |op: &str| format!("{sessions}/{live_id}/{op}");
+    post(&client, control("pause"), json!({})).await;
+    post(&client, control("resume"), json!({})).await;
+    let r = client
+        .put(control("wind"))
+        .json(&json!({ "velocity": [1.0, 0.0, 0.5] }))
+        .send()
+        .await
+        .expect("wind");
+    assert_eq!(r.status(), 200);
+    post(
+        &client,
+        control("drag"),
+        json!({ "i": 2, "j": 0, "target": [0.2, 0.1, 0.3] }),
+    )
+    .await;
+    let study = post(
+        &client,
+        format!("{base}/api/v1/studies"),
+        json!({ "spec": small_study() }),
+    )
+    .await;
+    let study_id = study["id"].as_str().expect("id").to_string();
+
+    wait_status(&client, &format!("{sessions}/{batch_id}"), "finished").await;
+    wait_status(
+        &client,
+        &format!("{base}/api/v1/studies/{study_id}"),
+        "done",
+    )
+    .await;
+    // The catalogue has the batch run's end once its worker has written it.
+    wait_status(
+        &client,
+        &format!("{base}/api/v1/runs/{batch_id}"),
+        "finished",
+    )
+    .await;
+
+    let before = common::get_json(&client, format!("{base}/api/v1/runs")).await;
+    let before_ids = listed(&before);
+    assert_eq!(
+        before_ids.keys().cloned().collect::<Vec<_>>(),
+        {
+            let mut v = vec![batch_id.clone(), live_id.clone(), study_id.clone()];
+            v.sort();
+            v
+        },
+        "{before}"
+    );
+    let got_before = downloads(&client, &base).await;
+    assert!(
+        got_before.contains_key(&format!("{batch_id}/trajectory.xyz")),
+        "{got_before:?}"
+    );
+    assert!(
+        got_before.contains_key(&format!("{study_id}/report.md")),
+        "{:?}",
+        got_before.keys()
+    );
+
+    common::sigterm_exits_zero_within(&mut child.0, Duration::from_secs(5));
+    let disk = files_on_disk(data.path());
+
+    let (child, base) = common::spawn_server_with(data.path(), args);
+    let _child = common::Guard(child);
+    let after = common::get_json(&client, format!("{base}/api/v1/runs")).await;
+    let after_ids = listed(&after);
+    assert_eq!(after_ids.len(), 3, "{after}");
+    assert_eq!(after_ids[&batch_id], "finished");
+    assert_eq!(after_ids[&study_id], "done");
+    assert_eq!(
+        after_ids[&live_id], "stopped",
+        "ended by the shutdown: {after}"
+    );
+    let got_after = downloads(&client, &base).await;
+    assert_eq!(
+        got_before.keys().collect::<Vec<_>>(),
+        got_after.keys().collect::<Vec<_>>()
+    );
+    for (k, v) in &got_before {
+        assert!(got_after[k] == *v, "{k} changed across the restart");
+    }
+    let one = common::get_json(&client, format!("{base}/api/v1/runs/{batch_id}")).await;
+    assert_eq!(one["spec"]["grid"]["nx"], 6, "{one}");
+    assert_eq!(one["observables"]["step"], 200, "{one}");
+
+    // New runs get new ids and leave the old files alone.
+    let sessions = format!("{base}/api/v1/sessions");
+    let fresh = post(
+        &client,
+        sessions.clone(),
+        json!({ "spec": batch_spec(), "mode": "batch", "record": true }),
+    )
+    .await;
+    let fresh_id = fresh["id"].as_str().expect("id").to_string();
+    let fresh_study = post(
+        &client,
+        format!("{base}/api/v1/studies"),
+        json!({ "spec": small_study() }),
+    )
+    .await;
+    let fresh_study_id = fresh_study["id"].as_str().expect("id").to_string();
+    for old in [&batch_id, &live_id, &study_id] {
+        assert_ne!(&fresh_id, old);
+        assert_ne!(&fresh_study_id, old);
+    }
+    wait_status(&client, &format!("{sessions}/{fresh_id}"), "finished").await;
+    wait_status(
+        &client,
+        &format!("{base}/api/v1/studies/{fresh_study_id}"),
+        "done",
+    )
+    .await;
+    let now = files_on_disk(data.path());
+    for (k, v) in &disk {
+        assert!(now.get(k) == Some(v), "{k} was touched by a new run");
+    }
+    assert!(
+        now.len() > disk.len(),
+        "the new runs wrote files of their own"
+    );
+    assert_eq!(
+        data.path().join("telar.db").exists(),
+        embedded,
+        "the catalogue is where --database says"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn runs_outlive_a_restart_on_sqlite() {
+    restart_keeps_every_run(&[], true).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn runs_outlive_a_restart_on_postgres() {
+    let pg = Postgres::start();
+    let url = pg.new_database("restart");
+    restart_keeps_every_run(&["--database", &url], false).await;
+}
