@@ -384,9 +384,19 @@ paths:
         `running` from the start (a first frame, at step 0, is published
         right away); its stream URL is in the answer's `stream`.
 
+        Every session keeps its log in `DATA_DIR/sessions/{id}/`:
+        `session.json` (what was asked), `controls.jsonl` (each control with
+        the step and frame it was applied at) and `hashes.csv` (each frame's
+        state hash). A body `{"replay": ID}` ([ReplayRequest](#/components/schemas/ReplayRequest))
+        runs session ID again from its log: the same spec, its controls at
+        the same steps, every frame's state hash compared with the
+        original's (`replay` in the view); it ends `finished` with the
+        original's last frame.
+
         Refused with 422 `invalid_spec` for a spec that breaks a rule (every
         problem is in the message, the first one's path, prefixed `spec.`, in
-        `field`), 422 `invalid_value` for `speed`, `fps`, `threads`,
+        `field`), 404 `not_found` for a replay of a session with no log
+        here, 422 `invalid_value` for `speed`, `fps`, `threads`,
         `record` out of range or more particles than the per-session limit
         (`field` `spec.grid`), 429 `limit_reached` when the session or
         total-particle limit would be passed, and 503 `shutting_down` once the
@@ -396,8 +406,13 @@ paths:
         content:
           application/json:
             schema:
-              $ref: '#/components/schemas/CreateRequest'
+              oneOf:
+                - $ref: '#/components/schemas/CreateRequest'
+                - $ref: '#/components/schemas/ReplayRequest'
             examples:
+              replay:
+                summary: Session s4 again, as fast as it goes, on two threads
+                value: { replay: s4, mode: batch, threads: 2 }
               realtime:
                 summary: A realtime cloth hanging from two corners
                 value:
@@ -834,6 +849,49 @@ paths:
         '503':
           $ref: '#/components/responses/Unavailable'
 
+  /api/v1/sessions/{id}/fork:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [sessions]
+      operationId: forkSession
+      summary: A new live session from a session's state at a step
+      description: |
+        Starts a new session from session `id`'s log: its spec and the
+        controls it applied before its frame at `at_step`, stepped unseen
+        to that step; its first frame is the original's there, bit for bit
+        (checked: `replay` in the view), and from then on it runs live on
+        its own. The original is untouched. 422 `invalid_value` (`field`
+        `at_step`) when the original published no frame at that step; 404
+        for a session with no log here.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/ForkRequest'
+            example: { at_step: 1200 }
+      responses:
+        '201':
+          description: The fork.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionView'
+        '404':
+          description: No session with a log here.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '422':
+          description: No frame at that step, or a bad setting.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: invalid_value, field: at_step, message: 'session s1 published no frame at step 7; its frames are at steps 0, 33, 66, ...' }
   /api/v1/sessions/{id}/frame:
     parameters:
       - $ref: '#/components/parameters/SessionId'
@@ -885,6 +943,9 @@ paths:
         | `trajectory.xyz` | `chemical/x-xyz` | extended XYZ, one frame per recorded step (positions, velocities, strain energy, pinned), for OVITO or ASE; holds whole frames at any moment |
         | `series.csv` | `text/csv` | one row per recorded step: every observable (the columns of [`Observables`](#/components/schemas/Observables), vectors as `_x`, `_y`, `_z`) |
         | `summary.json` | `application/json` | written when the session ends: the spec with defaults filled in, status (`finished`, `at_rest`, `diverged`, `interrupted`), steps, times, counts, `dt_max`, `time_to_rest`, the final observables |
+        | `session.json` | `application/json` | every session: what was asked (spec, mode, speed, fps, threads; what it replays or forks) |
+        | `controls.jsonl` | `application/jsonl` | every session: each control applied, one JSON line `{"step", "frame", "control"}`, as it happens |
+        | `hashes.csv` | `text/csv` | every session: `step,time,state_hash` of each published frame |
 
         `trajectory.xyz` and `series.csv` may be fetched while the session
         runs (what has been written so far); `summary.json` only once it has
@@ -1569,7 +1630,7 @@ components:
       description: Which file of the recording.
       schema:
         type: string
-        enum: [trajectory.xyz, series.csv, summary.json]
+        enum: [trajectory.xyz, series.csv, summary.json, session.json, controls.jsonl, hashes.csv]
       example: series.csv
 
   responses:
@@ -1810,10 +1871,11 @@ components:
         record:
           type: boolean
           description: |
-            Batch sessions only: write `trajectory.xyz`, `series.csv` and
-            `summary.json` under the server's data directory
-            (`DATA_DIR/sessions/{id}/`), downloadable from `files/{name}`.
-            `true` with `mode: realtime` is refused (422 `invalid_value`).
+            Write `trajectory.xyz`, `series.csv` and `summary.json` under the
+            server's data directory (`DATA_DIR/sessions/{id}/`), downloadable
+            from `files/{name}`: every frame of a batch session; for a
+            realtime one, the first frame at or past each multiple of the
+            spec's `record_interval`.
           default: false
         threads:
           type: integer
@@ -1822,6 +1884,47 @@ components:
           maximum: 16
           default: 1
 
+    ReplayRequest:
+      type: object
+      description: 'The body of `POST /api/v1/sessions` that replays a session from its log.'
+      required: [replay]
+      additionalProperties: false
+      properties:
+        replay:
+          type: string
+          description: The id of the session to replay (live or ended, with a log on this server).
+        mode:
+          type: string
+          enum: [realtime, batch]
+          description: '`batch` runs a realtime original''s frames as fast as they go; `realtime` paces them. A batch original replays as batch.'
+        threads:
+          type: integer
+          minimum: 1
+          maximum: 16
+          description: Worker threads; the bits do not depend on them. Default the original's.
+    ForkRequest:
+      type: object
+      description: 'The body of `POST /api/v1/sessions/{id}/fork`.'
+      required: [at_step]
+      additionalProperties: false
+      properties:
+        at_step:
+          type: integer
+          minimum: 0
+          description: A step at which the original published a frame (its `hashes.csv` lists them).
+        mode: { $ref: '#/components/schemas/Mode' }
+        speed: { type: number, exclusiveMinimum: 0, maximum: 100 }
+        fps: { type: number, minimum: 1, maximum: 240 }
+        threads: { type: integer, minimum: 1, maximum: 16 }
+    ReplayCheck:
+      type: object
+      description: A replay's or fork's agreement with its original, frame by frame.
+      required: [expected, checked, mismatched, first_mismatch]
+      properties:
+        expected: { type: integer, description: 'The original''s frames (a fork: 1, its first).' }
+        checked: { type: integer }
+        mismatched: { type: integer, description: Frames whose step or state hash differ. }
+        first_mismatch: { type: [integer, 'null'] }
     ClothSpec:
       type: object
       description: |
@@ -2456,6 +2559,19 @@ components:
           type: string
           description: The session's id.
           example: s1
+        replay_of:
+          type: string
+          description: The session this one replays.
+        fork_of:
+          type: object
+          description: The session this one was forked from, and the step.
+          properties:
+            id: { type: string }
+            at_step: { type: integer }
+        replay:
+          oneOf:
+            - $ref: '#/components/schemas/ReplayCheck'
+            - type: 'null'
         mode:
           $ref: '#/components/schemas/Mode'
         speed:
@@ -2599,8 +2715,12 @@ components:
     Frame:
       type: object
       description: The answer of `GET .../frame`. Positions and strain energy are single precision, as in the binary frame.
-      required: [step, time, positions, strain_energy, observables]
+      required: [step, time, positions, strain_energy, observables, state_hash]
       properties:
+        state_hash:
+          type: string
+          description: 64-bit FNV-1a of every position and velocity, bit for bit, in 16 hex digits; a replay's frame has its original's.
+          example: 9f1c0a4b5e6d7c8a
         step:
           type: integer
           description: The frame's step.

@@ -135,9 +135,39 @@ pub struct State {
     pub v: Field3,
 }
 
+impl State {
+    /// A 64-bit FNV-1a hash of every position and velocity, bit for bit:
+    /// equal states hash alike, and a state that differs in one bit almost
+    /// surely does not (replays and forks are checked by it).
+    pub fn hash(&self) -> u64 {
+        const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+        const PRIME: u64 = 0x0000_0100_0000_01b3;
+        let mut h = OFFSET;
+        for v in self.x.flat().iter().chain(self.v.flat()) {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(PRIME);
+            }
+        }
+        h
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_hash_sees_one_bit() {
+        let mut s = State {
+            x: Field3::zeros(3, 2),
+            v: Field3::zeros(3, 2),
+        };
+        let h0 = s.hash();
+        assert_eq!(h0, s.hash(), "the same state, the same hash");
+        let v = s.v.get(4);
+        s.v.set(4, Vector3::new(f64::from_bits(v.x.to_bits() ^ 1), v.y, v.z));
+        assert_ne!(h0, s.hash(), "one bit of one velocity");
+    }
 
     #[test]
     fn get_and_set_round_trip_through_the_row_blocked_layout() {

@@ -89,6 +89,7 @@ impl From<SessionError> for ApiError {
             SessionError::Busy(_) => {
                 ApiError::new(StatusCode::TOO_MANY_REQUESTS, "busy", e.to_string())
             }
+            SessionError::NotFound(_) => ApiError::not_found(e.to_string()),
             SessionError::Store(_) => ApiError::new(
                 StatusCode::SERVICE_UNAVAILABLE,
                 "store_unavailable",

@@ -18,6 +18,7 @@ pub fn content_type(name: &str) -> &'static str {
         Some("png") => "image/png",
         Some("md") => "text/markdown",
         Some("json") => "application/json",
+        Some("jsonl") => "application/jsonl",
         _ => "application/octet-stream",
     }
 }

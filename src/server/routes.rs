@@ -15,12 +15,14 @@ use axum::routing::{MethodRouter, delete, get, post, put};
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use super::json::ApiJson;
+use super::json::{ApiJson, body_text, parse_body};
 use super::offload::blocking;
 use super::replica::ReplicaView;
 use super::{ApiError, AppState, equilibrium_route, runs_route, studies, ws};
+use crate::session::run_log;
 use crate::session::{
-    Ack, Control, CreateRequest, DragTo, GridPoint, Live, Mode, Session, Status, WindChange,
+    Ack, Control, CreateRequest, DragTo, ForkRequest, GridPoint, Live, Mode, ReplayRequest,
+    Session, Status, WindChange,
 };
 
 /// Every route: method, path, handler. The router is built from this table.
@@ -53,6 +55,7 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
             delete(release),
         ),
         ("get", "/api/v1/sessions/{id}/frame", get(frame)),
+        ("post", "/api/v1/sessions/{id}/fork", post(fork_session)),
         ("get", "/api/v1/sessions/{id}/files/{name}", get(file)),
         ("get", "/api/v1/sessions/{id}/stream", get(ws::stream)),
         (
@@ -125,6 +128,12 @@ pub struct SessionView {
     /// The stream's absolute URL (`ws://` or `wss://`) on its replica, when
     /// the replica advertises its address.
     pub stream_url: Option<String>,
+    /// The session this one replays.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replay_of: Option<String>,
+    /// The session this one was forked from, and at which step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fork_of: Option<Value>,
     #[serde(flatten)]
     pub live: Live,
 }
@@ -152,6 +161,11 @@ fn view(state: &AppState, s: &Session) -> SessionView {
         replica: state.replica.name.clone(),
         url: base.map(|b| format!("{b}{path}")),
         stream_url: ws_base.map(|b| format!("{b}{path}/stream")),
+        replay_of: s.replay_of.clone(),
+        fork_of: s
+            .fork_of
+            .as_ref()
+            .map(|(id, step)| json!({ "id": id, "at_step": step })),
         live: s.live(),
     }
 }
@@ -289,12 +303,32 @@ async fn list_sessions(State(state): State<AppState>) -> Json<Value> {
     Json(json!({ "sessions": v }))
 }
 
+/// A new session from a spec, or (`{"replay": ID}`) a replay of one.
 async fn create_session(
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<CreateRequest>,
+    req: axum::extract::Request,
+) -> Result<(StatusCode, Json<SessionView>), ApiError> {
+    let text = body_text(req, &state).await?;
+    let is_replay = serde_json::from_str::<Value>(&text).is_ok_and(|v| v.get("replay").is_some());
+    let registry = Arc::clone(&state.registry);
+    let s = if is_replay {
+        let req: ReplayRequest = parse_body(&text)?;
+        blocking(move || registry.replay(req)).await??
+    } else {
+        let req: CreateRequest = parse_body(&text)?;
+        blocking(move || registry.create(req)).await??
+    };
+    Ok((StatusCode::CREATED, Json(view(&state, &s))))
+}
+
+/// A new live session from session `id`'s state at a step.
+async fn fork_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(req): ApiJson<ForkRequest>,
 ) -> Result<(StatusCode, Json<SessionView>), ApiError> {
     let registry = Arc::clone(&state.registry);
-    let s = blocking(move || registry.create(req)).await??;
+    let s = blocking(move || registry.fork(&id, req)).await??;
     Ok((StatusCode::CREATED, Json(view(&state, &s))))
 }
 
@@ -431,21 +465,28 @@ async fn frame(
         "positions": positions,
         "strain_energy": f.strain_energy,
         "observables": f.observables,
+        "state_hash": crate::session::frame_hash(f.state_hash),
     })))
 }
 
 /// The files a recorded session may serve, by name (never a path from the
-/// request).
+/// request); every session also serves its log.
 const FILES: [&str; 3] = ["trajectory.xyz", "series.csv", "summary.json"];
+const LOG_FILES: [&str; 3] = [run_log::REQUEST, run_log::CONTROLS, run_log::HASHES];
 
 async fn file(
     State(state): State<AppState>,
     Path((id, name)): Path<(String, String)>,
 ) -> Result<Response, ApiError> {
     let s = session(&state, &id)?;
+    if let Some(&name) = LOG_FILES.iter().find(|n| **n == name) {
+        return super::file_download::send(&s.folder, &id, name).await;
+    }
     let Some(&name) = FILES.iter().find(|n| **n == name) else {
         return Err(ApiError::not_found(format!(
-            "no file {name:?}; the files are trajectory.xyz, series.csv and summary.json"
+            "no file {name:?}; the files are trajectory.xyz, series.csv and summary.json \
+             (when it records) and {}",
+            LOG_FILES.join(", ")
         ))
         .with_field("name"));
     };

@@ -612,7 +612,7 @@ mod tests {
             contacts: 0,
             self_pairs: 0,
         };
-        Frame::new(7, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], vec![0.5, 0.25], o)
+        Frame::new(7, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], vec![0.5, 0.25], o, 0)
     }
 
     fn binary(m: Option<Message>) -> Bytes {

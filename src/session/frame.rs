@@ -18,6 +18,9 @@ pub struct Frame {
     /// Per-particle elastic energy, J.
     pub strain_energy: Vec<f32>,
     pub observables: Observables,
+    /// The hash of positions and velocities, bit for bit
+    /// (`cloth::State::hash`): a replay's frame and its original's agree.
+    pub state_hash: u64,
     /// The binary frame with both fields (positions and strain energy),
     /// encoded once on the simulation thread (`io::frame_codec`). Every
     /// client whose subscription has both fields (the default) is sent
@@ -38,6 +41,7 @@ impl Frame {
         positions: Vec<f32>,
         strain_energy: Vec<f32>,
         observables: Observables,
+        state_hash: u64,
     ) -> Self {
         let encoded = frame_codec::encode(
             observables.step,
@@ -48,6 +52,7 @@ impl Frame {
         );
         let mut obs = serde_json::to_value(observables).unwrap_or(serde_json::Value::Null);
         obs["type"] = serde_json::json!("observables");
+        obs["state_hash"] = serde_json::json!(hex(state_hash));
         Self {
             seq,
             step: observables.step,
@@ -55,10 +60,17 @@ impl Frame {
             positions,
             strain_energy,
             observables,
+            state_hash,
             encoded: encoded.into(),
             observables_json: obs.to_string().into(),
         }
     }
+}
+
+/// A state hash as the API writes it: 16 hex digits (a JSON number could
+/// not hold 64 bits exactly).
+pub fn hex(hash: u64) -> String {
+    format!("{hash:016x}")
 }
 
 /// A session's lifecycle state.

@@ -8,6 +8,7 @@
 //! look up, insert or remove, never across an await or a blocking call.
 
 mod frame;
+pub mod run_log;
 pub mod solves;
 pub mod study_jobs;
 mod worker;
@@ -23,7 +24,7 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 use tokio::sync::{broadcast, oneshot, watch};
 
-pub use frame::{Event, Frame, Status};
+pub use frame::{Event, Frame, Status, hex as frame_hash};
 
 use crate::cloth::{ClothSpec, Observables, Params, SpecError};
 use crate::store::{RunKind, RunRecord, Store};
@@ -122,13 +123,60 @@ pub struct CreateRequest {
     /// Realtime frames per second. Default 60.
     #[serde(default = "sixty")]
     pub fps: f64,
-    /// Batch only: write trajectory.xyz, series.csv, summary.json to the
-    /// data directory. Default false.
+    /// Write trajectory.xyz, series.csv and summary.json to the session's
+    /// folder: every frame of a batch session, a frame every
+    /// `record_interval` of a realtime one. Default false.
     #[serde(default)]
     pub record: bool,
     /// Worker threads for stepping (large grids). Default 1.
     #[serde(default = "one_thread")]
     pub threads: usize,
+}
+
+/// The body of `POST /api/v1/sessions` that replays a session.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayRequest {
+    /// The id of the session to replay.
+    pub replay: String,
+    /// `batch` runs a realtime original's frames as fast as they go;
+    /// `realtime` (the default for a realtime original) paces them.
+    #[serde(default)]
+    pub mode: Option<Mode>,
+    /// Worker threads (the bits do not depend on them). Default: the
+    /// original's.
+    #[serde(default)]
+    pub threads: Option<usize>,
+}
+
+/// The body of `POST /api/v1/sessions/{id}/fork`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForkRequest {
+    /// A step at which the original published a frame.
+    pub at_step: u64,
+    /// Default: the original's.
+    #[serde(default)]
+    pub mode: Option<Mode>,
+    #[serde(default)]
+    pub speed: Option<f64>,
+    #[serde(default)]
+    pub fps: Option<f64>,
+    #[serde(default)]
+    pub threads: Option<usize>,
+}
+
+/// How a replay compares with its original so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct ReplayCheck {
+    /// The original's frames.
+    pub expected: usize,
+    /// Frames compared.
+    pub checked: usize,
+    /// Frames whose step or state hash differ.
+    pub mismatched: usize,
+    /// The step of the first that differs.
+    pub first_mismatch: Option<u64>,
 }
 
 fn one() -> f64 {
@@ -229,6 +277,8 @@ pub enum SessionError {
     Busy(String),
     #[error("session {0} did not answer")]
     Gone(String),
+    #[error("{0}")]
+    NotFound(String),
     /// The run store failed (the session was not started).
     #[error("the run store: {0}")]
     Store(String),
@@ -260,6 +310,8 @@ pub struct Live {
     /// Springs broken so far (REST views have it in `latest`).
     #[serde(skip)]
     pub broken_springs: usize,
+    /// A replay's or fork's agreement with its original.
+    pub replay: Option<ReplayCheck>,
 }
 
 /// One session: its fixed facts and handles to its worker.
@@ -274,6 +326,12 @@ pub struct Session {
     pub ny: usize,
     /// Where its recording goes, if it records.
     pub recording: Option<PathBuf>,
+    /// `DATA_DIR/sessions/<id>/`: its log (and recording).
+    pub folder: PathBuf,
+    /// The session it replays.
+    pub replay_of: Option<String>,
+    /// The session it was forked from, and the step.
+    pub fork_of: Option<(String, u64)>,
     commands: SyncSender<Command>,
     frames: watch::Receiver<Option<Arc<Frame>>>,
     events: broadcast::Sender<Event>,
@@ -416,6 +474,128 @@ impl Registry {
     /// Validate a request against the spec rules and the limits, then
     /// start its worker.
     pub fn create(&self, req: CreateRequest) -> Result<Arc<Session>, SessionError> {
+        self.launch(req, None, None, false, worker::Script::default())
+    }
+
+    /// Read the log of session `id` (live or ended, on this server's data
+    /// directory).
+    fn original(&self, id: &str, field: &str) -> Result<run_log::Log, SessionError> {
+        let safe = !id.is_empty()
+            && id
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'-' || b == b'_')
+            && !id.starts_with('.');
+        let invalid = |message: String| SessionError::Invalid {
+            field: field.into(),
+            message,
+        };
+        if !safe {
+            return Err(invalid(format!("{id:?} is not a session id")));
+        }
+        let dir = self.data_dir.join("sessions").join(id);
+        if !dir.join(run_log::REQUEST).exists() {
+            return Err(SessionError::NotFound(format!(
+                "no session {id} with a log on this server"
+            )));
+        }
+        run_log::read(&dir).map_err(|e| invalid(format!("the log of {id} cannot be read: {e}")))
+    }
+
+    /// Replay session `req.replay`: its spec again, its controls at their
+    /// steps and frames, each frame's state hash compared with the
+    /// original's; it ends with the original's last frame.
+    pub fn replay(&self, req: ReplayRequest) -> Result<Arc<Session>, SessionError> {
+        let log = self.original(&req.replay, "replay")?;
+        let o = log.request;
+        let unpaced = match (o.mode, req.mode) {
+            (Mode::Realtime, Some(Mode::Batch)) => true,
+            (Mode::Batch, Some(Mode::Realtime)) => {
+                return Err(SessionError::Invalid {
+                    field: "mode".into(),
+                    message: "a batch session replays as batch (its frames are its recording's)"
+                        .into(),
+                });
+            }
+            _ => o.unpaced,
+        };
+        let create = CreateRequest {
+            spec: o.spec,
+            mode: o.mode,
+            speed: o.speed,
+            fps: o.fps,
+            record: false,
+            threads: req.threads.unwrap_or(o.threads),
+        };
+        let script = worker::Script {
+            controls: log.controls.into(),
+            expected: log.frames,
+            catch_up: None,
+            ends: true,
+        };
+        self.launch(create, Some(req.replay), None, unpaced, script)
+    }
+
+    /// Fork session `id` at step `req.at_step`: the original's spec and its
+    /// controls up to that frame, stepped unseen, then a live session of
+    /// its own whose first frame is the original's at that step.
+    pub fn fork(&self, id: &str, req: ForkRequest) -> Result<Arc<Session>, SessionError> {
+        let log = self.original(id, "id")?;
+        let Some(k) = log.frames.iter().position(|f| f.step == req.at_step) else {
+            let steps: Vec<String> = log
+                .frames
+                .iter()
+                .take(5)
+                .map(|f| f.step.to_string())
+                .collect();
+            return Err(SessionError::Invalid {
+                field: "at_step".into(),
+                message: format!(
+                    "session {id} published no frame at step {}; its frames are at steps {}{} \
+                     (its hashes.csv lists them all)",
+                    req.at_step,
+                    steps.join(", "),
+                    if log.frames.len() > 5 { ", ..." } else { "" }
+                ),
+            });
+        };
+        let o = log.request;
+        let create = CreateRequest {
+            spec: o.spec,
+            mode: req.mode.unwrap_or(o.mode),
+            speed: req.speed.unwrap_or(o.speed),
+            fps: req.fps.unwrap_or(o.fps),
+            record: false,
+            threads: req.threads.unwrap_or(o.threads),
+        };
+        // The controls applied before frame k + 1 was published.
+        let controls = log
+            .controls
+            .into_iter()
+            .filter(|c| (c.frame as usize) <= k)
+            .collect();
+        let script = worker::Script {
+            controls,
+            expected: vec![log.frames[k]],
+            catch_up: Some(req.at_step),
+            ends: false,
+        };
+        self.launch(
+            create,
+            None,
+            Some((id.to_string(), req.at_step)),
+            false,
+            script,
+        )
+    }
+
+    fn launch(
+        &self,
+        req: CreateRequest,
+        replay_of: Option<String>,
+        fork_of: Option<(String, u64)>,
+        unpaced: bool,
+        script: worker::Script,
+    ) -> Result<Arc<Session>, SessionError> {
         if self.shutting_down.load(Ordering::Acquire) {
             return Err(SessionError::ShuttingDown);
         }
@@ -445,9 +625,6 @@ impl Registry {
                 format!("must be between 1 and 16, got {}", req.threads),
             ));
         }
-        if req.record && req.mode != Mode::Batch {
-            return Err(invalid("record", "only batch sessions record".into()));
-        }
         let n = params.particles();
         if n > self.limits.max_particles_per_session {
             return Err(invalid(
@@ -466,7 +643,7 @@ impl Registry {
                 &self.data_dir.join("sessions"),
             )
             .map_err(|e| SessionError::Store(e.to_string()))?;
-        let recording = req.record.then(|| self.data_dir.join("sessions").join(&id));
+        let folder = self.data_dir.join("sessions").join(&id);
         let mut sessions = lock(&self.sessions);
         if sessions.len() >= self.limits.max_sessions {
             return Err(SessionError::Limit(format!(
@@ -488,12 +665,30 @@ impl Registry {
             "",
             serde_json::to_value(&req.spec).unwrap_or_default(),
             &self.replica,
-            recording.as_ref().map(|_| format!("sessions/{id}")),
+            Some(format!("sessions/{id}")),
         );
         self.store
             .insert(&row)
             .map_err(|e| SessionError::Store(e.to_string()))?;
-        let session = worker::start(id.clone(), req, params, recording, Arc::clone(&self.store));
+        let logged = run_log::LoggedRequest {
+            spec: req.spec.clone(),
+            mode: req.mode,
+            speed: req.speed,
+            fps: req.fps,
+            threads: req.threads,
+            unpaced,
+            replay_of,
+            fork_of,
+        };
+        let session = worker::start(
+            id.clone(),
+            req,
+            params,
+            folder,
+            Arc::clone(&self.store),
+            logged,
+            script,
+        );
         sessions.insert(id, Arc::clone(&session));
         drop(sessions);
         self.counters

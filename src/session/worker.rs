@@ -1,6 +1,7 @@
 //! A session's worker thread: owns the simulation, applies commands between
 //! steps, paces realtime sessions, records batch ones, publishes frames.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, sync_channel};
@@ -10,9 +11,10 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use tokio::sync::{broadcast, watch};
 
+use super::run_log::{LogWriter, LoggedControl, LoggedFrame, LoggedRequest};
 use super::{
-    Ack, Command, Control, CreateRequest, DragTo, Event, Frame, GridPoint, Live, Mode, Session,
-    SessionError, Status, WindChange, lock,
+    Ack, Command, Control, CreateRequest, DragTo, Event, Frame, GridPoint, Live, Mode, ReplayCheck,
+    Session, SessionError, Status, WindChange, lock,
 };
 use crate::batch::run::{Recorder, RunStatus};
 use crate::cloth::checker::Checker;
@@ -24,13 +26,29 @@ const COMMAND_QUEUE: usize = 64;
 /// Events a client may fall behind by before it skips ahead.
 const EVENT_QUEUE: usize = 256;
 
+/// What a replay or a fork follows: the original's controls, and the
+/// frames it published, to check against.
+#[derive(Debug, Default)]
+pub(super) struct Script {
+    pub controls: VecDeque<LoggedControl>,
+    pub expected: Vec<LoggedFrame>,
+    /// A fork: step unseen, applying the controls by step, until this
+    /// step; then publish and go on live.
+    pub catch_up: Option<u64>,
+    /// A replay: end once the original's frames are all published.
+    pub ends: bool,
+}
+
 pub(super) fn start(
     id: String,
     req: CreateRequest,
     params: Params,
-    recording: Option<PathBuf>,
+    folder: PathBuf,
     store: Arc<Store>,
+    logged: LoggedRequest,
+    script: Script,
 ) -> Arc<Session> {
+    let recording = req.record.then(|| folder.clone());
     let (tx, rx) = sync_channel(COMMAND_QUEUE);
     let (frame_tx, frame_rx) = watch::channel(None);
     let (event_tx, _) = broadcast::channel(EVENT_QUEUE);
@@ -46,6 +64,10 @@ pub(super) fn start(
         pinned,
         triangles: Vec::new(),
         broken_springs: 0,
+        replay: (!script.expected.is_empty()).then(|| ReplayCheck {
+            expected: script.expected.len(),
+            ..ReplayCheck::default()
+        }),
     }));
     let stop = Arc::new(AtomicBool::new(false));
     let mesh = crate::cloth::mesh::Mesh::new(&params);
@@ -59,6 +81,9 @@ pub(super) fn start(
         nx: params.nx,
         ny: params.ny,
         recording: recording.clone(),
+        folder: folder.clone(),
+        replay_of: logged.replay_of.clone(),
+        fork_of: logged.fork_of.clone(),
         commands: tx,
         frames: frame_rx,
         events: event_tx.clone(),
@@ -94,6 +119,12 @@ pub(super) fn start(
         slicer: Slicer::default(),
         resets: 0,
         store,
+        folder,
+        logged,
+        log: None,
+        unpaced: false,
+        script,
+        record_next: 0,
     };
     let handle = std::thread::Builder::new()
         .name(format!("telar-{id}"))
@@ -139,6 +170,15 @@ struct Worker {
     resets: u64,
     /// The catalogue, told how the session ended.
     store: Arc<Store>,
+    /// `DATA_DIR/sessions/<id>/`: the log, and the recording if any.
+    folder: PathBuf,
+    logged: LoggedRequest,
+    log: Option<LogWriter>,
+    /// Realtime frames without sleeping between them.
+    unpaced: bool,
+    script: Script,
+    /// A realtime recording's next step to record at.
+    record_next: u64,
 }
 
 /// How a frame's or chunk's steps went.
@@ -155,6 +195,15 @@ impl Worker {
     fn run(mut self) {
         let span = tracing::info_span!("session", id = %self.id);
         let _enter = span.enter();
+        self.unpaced = self.logged.unpaced;
+        match LogWriter::create(&self.folder, &self.logged) {
+            Ok(w) => self.log = Some(w),
+            Err(e) => {
+                let why = format!("cannot write its log in {}: {e}", self.folder.display());
+                self.end(Status::Stopped, Some(why));
+                return;
+            }
+        }
         if let Some(dir) = self.recording.clone() {
             match Recorder::create(&dir, &self.sim) {
                 Ok(r) => self.recorder = Some(r),
@@ -163,6 +212,12 @@ impl Worker {
                     return;
                 }
             }
+        }
+        if let Some(target) = self.script.catch_up {
+            if !self.catch_up(target) {
+                return;
+            }
+            self.script.catch_up = None;
         }
         self.publish();
         let frame_wall = Duration::from_secs_f64(1.0 / self.fps);
@@ -174,6 +229,11 @@ impl Worker {
                 self.end(Status::Stopped, Some("stopped".into()));
                 return;
             }
+            if self.replay_done() {
+                self.end(Status::Finished, Some("replayed".into()));
+                return;
+            }
+            self.run_script();
             // Commands first; block briefly on them while not running.
             if self.status == Status::Paused {
                 match self.commands.recv_timeout(Duration::from_millis(50)) {
@@ -188,9 +248,7 @@ impl Worker {
                 window = (Instant::now(), self.sim.time(), self.sim.step_index());
                 continue;
             }
-            while let Ok(c) = self.commands.try_recv() {
-                self.apply(c);
-            }
+            self.drain_commands();
             if self.status != Status::Running {
                 continue;
             }
@@ -248,7 +306,9 @@ impl Worker {
                     // Sleep to the next frame; if behind, start afresh from
                     // now instead of building a backlog.
                     let now = Instant::now();
-                    if now < deadline {
+                    if self.unpaced {
+                        deadline = now + frame_wall;
+                    } else if now < deadline {
                         self.sleep_until(deadline);
                         deadline += frame_wall;
                     } else {
@@ -265,7 +325,8 @@ impl Worker {
     fn step_in_slices(&mut self, steps: u64) -> Sliced {
         let mut left = steps;
         while left > 0 {
-            match self.slicer.advance(&mut self.sim, left) {
+            let upto = self.script_bound(left);
+            match self.slicer.advance(&mut self.sim, upto) {
                 Ok(n) => left -= n,
                 Err(e) => {
                     self.end(Status::Diverged, Some(e.to_string()));
@@ -277,9 +338,8 @@ impl Worker {
                 return Sliced::Ended;
             }
             let resets = self.resets;
-            while let Ok(c) = self.commands.try_recv() {
-                self.apply(c);
-            }
+            self.run_script();
+            self.drain_commands();
             // A reset drops the chunk; a pause keeps what is left of it for
             // the resume, but a chunk just finished is published now.
             if self.resets != resets || (self.status != Status::Running && left > 0) {
@@ -292,6 +352,10 @@ impl Worker {
     /// Sleep until `deadline`, waking for the stop flag and commands (a
     /// frame at 1 fps must not hold a pause for a second).
     fn sleep_until(&mut self, deadline: Instant) {
+        self.run_script();
+        if self.status != Status::Running {
+            return;
+        }
         loop {
             let now = Instant::now();
             if now >= deadline || self.stop.load(Ordering::Acquire) {
@@ -320,7 +384,20 @@ impl Worker {
             self.publish_topology();
         }
         let mut at_rest = false;
-        let (o, strain): (_, Vec<f32>) = match &mut self.recorder {
+        // A realtime recording keeps a frame every `record_every` steps (the
+        // first frame at or past each multiple); a batch one, every frame.
+        let step = self.sim.step_index();
+        let record_now = self.mode == Mode::Batch || step >= self.record_next;
+        if record_now && self.mode == Mode::Realtime {
+            let every = self.params.record_every.max(1);
+            self.record_next = (step / every + 1) * every;
+        }
+        let recorder = if record_now {
+            self.recorder.as_mut()
+        } else {
+            None
+        };
+        let (o, strain): (_, Vec<f32>) = match recorder {
             Some(r) => match r.record(&self.sim) {
                 Ok((o, rest)) => {
                     at_rest = rest;
@@ -361,7 +438,14 @@ impl Worker {
             positions.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
         }
         self.seq += 1;
-        let frame = Frame::new(self.seq, positions, strain, o);
+        let hash = self.sim.state().hash();
+        if let Some(log) = &mut self.log
+            && let Err(e) = log.frame(o.step, o.time, hash)
+        {
+            tracing::error!("cannot write the frame log: {e}");
+        }
+        self.check_replay(o.step, hash);
+        let frame = Frame::new(self.seq, positions, strain, o, hash);
         {
             let mut l = lock(&self.live);
             l.step = o.step;
@@ -370,6 +454,22 @@ impl Worker {
         }
         self.frames.send_replace(Some(Arc::new(frame)));
         at_rest
+    }
+
+    /// Compare a replay's frame with its original's.
+    fn check_replay(&mut self, step: u64, hash: u64) {
+        let Some(want) = self.script.expected.get(self.seq as usize - 1).copied() else {
+            return;
+        };
+        let mut l = lock(&self.live);
+        let Some(check) = l.replay.as_mut() else {
+            return;
+        };
+        check.checked += 1;
+        if want != (LoggedFrame { step, hash }) {
+            check.mismatched += 1;
+            check.first_mismatch.get_or_insert(step);
+        }
     }
 
     fn set_status(&mut self, status: Status, reason: Option<String>) {
@@ -429,11 +529,7 @@ impl Worker {
             .latest
             .as_ref()
             .and_then(|o| serde_json::to_value(o).ok());
-        let files = self
-            .recording
-            .as_ref()
-            .map(|dir| crate::batch::run::files_in(dir))
-            .unwrap_or_default();
+        let files = crate::batch::run::files_in(&self.folder);
         let end = RunEnd {
             status: status.name().to_string(),
             ended: crate::io::timestamp::now(),
@@ -465,18 +561,113 @@ impl Worker {
 
     fn apply(&mut self, c: Command) {
         let op = c.control.name();
-        let result = self.apply_control(c.control);
-        if result.is_ok() {
-            let _ = self.events.send(Event::Applied {
-                op: op.to_string(),
-                step: self.sim.step_index(),
-            });
-        }
+        let result = self.apply_logged(c.control);
         let _ = c.reply.send(result.map(|()| Ack {
             op,
             step: self.sim.step_index(),
             status: self.status,
         }));
+    }
+
+    /// Apply a control; once it has taken effect, tell the clients and
+    /// write it to the log with the step and frame it came at.
+    fn apply_logged(&mut self, control: Control) -> Result<(), SessionError> {
+        let entry = LoggedControl {
+            step: self.sim.step_index(),
+            frame: self.seq,
+            control: control.clone(),
+        };
+        self.apply_control(control)?;
+        let _ = self.events.send(Event::Applied {
+            op: entry.control.name().to_string(),
+            step: entry.step,
+        });
+        if let Some(log) = &mut self.log
+            && let Err(e) = log.control(&entry)
+        {
+            tracing::error!("cannot write the control log: {e}");
+        }
+        Ok(())
+    }
+
+    /// Apply the commands waiting, up to the first pause: a pause always
+    /// cuts the frame short, even when its resume is already queued, so
+    /// that a replay (which applies them from the log) cuts it alike.
+    fn drain_commands(&mut self) {
+        while let Ok(c) = self.commands.try_recv() {
+            let pause = c.control == Control::Pause;
+            self.apply(c);
+            if pause {
+                return;
+            }
+        }
+    }
+
+    /// Apply the script's controls that came at this step (and, but in a
+    /// fork's catch-up, after as many frames as published now).
+    fn run_script(&mut self) {
+        let catching_up = self.script.catch_up.is_some();
+        while let Some(e) = self.script.controls.front() {
+            if e.step != self.sim.step_index() || (!catching_up && e.frame != self.seq) {
+                break;
+            }
+            let Some(e) = self.script.controls.pop_front() else {
+                break;
+            };
+            let pause = e.control == Control::Pause;
+            if let Err(err) = self.apply_logged(e.control) {
+                tracing::warn!("a replayed control was refused: {err}");
+            }
+            // A pause cuts the frame short, as it did in the original: the
+            // resume that follows at the same step is applied by the next
+            // round of the loop, which then starts a new frame.
+            if pause && !catching_up {
+                break;
+            }
+        }
+    }
+
+    /// At most `left` steps, and none past the script's next control.
+    fn script_bound(&self, left: u64) -> u64 {
+        match self.script.controls.front() {
+            Some(e) if e.step > self.sim.step_index() => left.min(e.step - self.sim.step_index()),
+            _ => left,
+        }
+    }
+
+    /// Whether a replay has published every frame of its original.
+    fn replay_done(&self) -> bool {
+        self.script.ends
+            && self.script.controls.is_empty()
+            && self.seq as usize >= self.script.expected.len()
+    }
+
+    /// A fork's start: step to `target`, applying the original's controls
+    /// at their steps, publishing nothing. False if the worker ended.
+    fn catch_up(&mut self, target: u64) -> bool {
+        loop {
+            if self.stop.load(Ordering::Acquire) {
+                self.end(Status::Stopped, Some("stopped".into()));
+                return false;
+            }
+            self.run_script();
+            let now = self.sim.step_index();
+            if now >= target && self.script.controls.is_empty() {
+                return true;
+            }
+            let next = self.script.controls.front().map_or(target, |e| e.step);
+            let goal = if next > now { next } else { target.max(now) };
+            if goal <= now {
+                // A control the script could not place (a step already
+                // passed): drop it rather than wait forever.
+                self.script.controls.pop_front();
+                continue;
+            }
+            if let Err(e) = self.slicer.advance(&mut self.sim, goal - now) {
+                self.end(Status::Diverged, Some(e.to_string()));
+                return false;
+            }
+        }
     }
 
     fn apply_control(&mut self, control: Control) -> Result<(), SessionError> {
@@ -496,7 +687,9 @@ impl Worker {
                 self.sim = Simulation::new(self.params.clone(), self.threads);
                 self.rest = RestDetector::new(self.params.rest, self.params.particles());
                 self.publish_pins();
-                self.publish();
+                if self.script.catch_up.is_none() {
+                    self.publish();
+                }
             }
             Control::Wind(WindChange {
                 velocity,

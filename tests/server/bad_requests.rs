@@ -633,11 +633,6 @@ async fn bad_requests_get_clear_errors_and_never_a_server_error() {
             json!({ "spec": spec(), "threads": 0 }),
             "threads",
         ),
-        (
-            "record on a realtime session",
-            json!({ "spec": spec(), "mode": "realtime", "record": true }),
-            "record",
-        ),
     ] {
         p.check(
             case,

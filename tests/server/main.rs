@@ -13,6 +13,7 @@ mod contract;
 mod cross_site;
 mod equilibrium;
 mod openapi;
+mod replay;
 mod replicas;
 mod runs;
 mod shutdown;

@@ -140,7 +140,7 @@ async fn restart_keeps_every_run(args: &[&str], embedded: bool) {
     let live = post(
         &client,
         sessions.clone(),
-        json!({ "spec": batch_spec(), "speed": 0.5 }),
+        json!({ "spec": batch_spec(), "speed": 0.5, "record": true }),
     )
     .await;
     let live_id = live["id"].as_str().expect("id").to_string();
@@ -220,12 +220,40 @@ async fn restart_keeps_every_run(args: &[&str], embedded: bool) {
         "ended by the shutdown: {after}"
     );
     let got_after = downloads(&client, &base).await;
-    assert_eq!(
-        got_before.keys().collect::<Vec<_>>(),
-        got_after.keys().collect::<Vec<_>>()
-    );
     for (k, v) in &got_before {
-        assert!(got_after[k] == *v, "{k} changed across the restart");
+        assert!(
+            got_after.get(k) == Some(v),
+            "{k} changed across the restart"
+        );
+    }
+    // The realtime run's files are listed once it has ended: its log, with
+    // the four controls, and its recording.
+    let controls =
+        String::from_utf8(got_after[&format!("{live_id}/controls.jsonl")].clone()).expect("utf-8");
+    let ops: Vec<&str> = controls
+        .lines()
+        .map(|l| {
+            let v: Value = serde_json::from_str(l).expect("a JSON line");
+            match v["control"]["op"].as_str() {
+                Some("pause") => "pause",
+                Some("resume") => "resume",
+                Some("wind") => "wind",
+                Some("drag") => "drag",
+                other => panic!("unexpected control {other:?}"),
+            }
+        })
+        .collect();
+    assert_eq!(ops, ["pause", "resume", "wind", "drag"], "{controls}");
+    let xyz = &got_after[&format!("{live_id}/trajectory.xyz")];
+    assert!(
+        xyz.starts_with(b"30\n"),
+        "a realtime recording of 30 particles"
+    );
+    for name in ["hashes.csv", "session.json", "series.csv", "summary.json"] {
+        assert!(
+            got_after.contains_key(&format!("{live_id}/{name}")),
+            "{name}"
+        );
     }
     let one = common::get_json(&client, format!("{base}/api/v1/runs/{batch_id}")).await;
     assert_eq!(one["spec"]["grid"]["nx"], 6, "{one}");
