@@ -181,9 +181,7 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let local = listener.local_addr()?;
     let (state, shutdown_tx) = AppState::new(&config)?;
     let replica = config.replica.name.clone().unwrap_or_default();
-    let interrupted = state
-        .store
-        .interrupt_running(&replica, &crate::io::timestamp::now())?;
+    let interrupted = crate::session::recovery::recover(&state.store, &config.data_dir, &replica)?;
     if !interrupted.is_empty() {
         tracing::warn!(
             runs = ?interrupted,

@@ -8,6 +8,7 @@
 //! look up, insert or remove, never across an await or a blocking call.
 
 mod frame;
+pub mod recovery;
 pub mod run_log;
 pub mod solves;
 pub mod study_jobs;

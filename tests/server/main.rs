@@ -12,6 +12,7 @@ mod connections;
 mod contract;
 mod cross_site;
 mod equilibrium;
+mod kill;
 mod openapi;
 mod replay;
 mod replicas;
