@@ -1,5 +1,6 @@
-# More replicas under CPU load. Scaling down drains a replica and ends its sessions,
-# so it is slow and one pod at a time.
+# More replicas under CPU load. Scaling down drains a replica and ends its sessions
+# (its volume and runs are kept, and come back with the replica), so it is slow and
+# one pod at a time.
 apiVersion: autoscaling/v2
 kind: HorizontalPodAutoscaler
 metadata:
@@ -9,7 +10,7 @@ metadata:
 spec:
   scaleTargetRef:
     apiVersion: apps/v1
-    kind: Deployment
+    kind: StatefulSet
     name: telar
   minReplicas: 2
   maxReplicas: 10

@@ -228,11 +228,17 @@ async fn ask_peers(peers: &[String]) -> HashMap<String, String> {
         .collect()
 }
 
-/// The id in a session's or a study's path, if this is one.
+/// The id in a session's or a study's path, or in the path of a run's
+/// file (the file is on its replica's disk; the run's row, in a shared
+/// catalogue, any replica answers), if this is one.
 fn id_in_path(path: &str) -> Option<&str> {
     let rest = path
         .strip_prefix("/api/v1/sessions/")
-        .or_else(|| path.strip_prefix("/api/v1/studies/"))?;
+        .or_else(|| path.strip_prefix("/api/v1/studies/"))
+        .or_else(|| {
+            path.strip_prefix("/api/v1/runs/")
+                .filter(|rest| rest.contains("/files/"))
+        })?;
     let id = rest.split('/').next()?;
     (!id.is_empty()).then_some(id)
 }
@@ -308,6 +314,9 @@ mod tests {
         assert_eq!(id_in_path("/api/v1/sessions"), None);
         assert_eq!(id_in_path("/api/v1/sessions/"), None);
         assert_eq!(id_in_path("/healthz"), None);
+        assert_eq!(id_in_path("/api/v1/runs/b.s3/files/series.csv"), Some("b.s3"));
+        assert_eq!(id_in_path("/api/v1/runs/b.s3"), None, "a shared catalogue answers");
+        assert_eq!(id_in_path("/api/v1/runs"), None);
     }
 
     #[test]

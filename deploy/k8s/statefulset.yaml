@@ -1,23 +1,30 @@
 # telar: the cloth simulation server, as replicas behind one Service.
-# Each replica holds its sessions in memory; ids carry the replica's name (the pod's
-# name) and each replica advertises its pod address, so requests reach the replica
-# that holds the session (docs/deploy.md).
+# A StatefulSet: each replica has a stable name (telar-0, telar-1, ...), put into every
+# id it hands out, and a PersistentVolumeClaim of its own for its runs' files and its
+# embedded catalogue, so that a rescheduled pod comes back with the same name and the
+# same runs, and an id keeps naming the replica that holds its files. Each replica
+# advertises its pod address, so requests reach the replica that holds a session
+# (docs/deploy.md). For one catalogue of every replica's runs, set TELAR_DATABASE_URL
+# (PostgreSQL) from a Secret; see docs/deploy.md.
 apiVersion: apps/v1
-kind: Deployment
+kind: StatefulSet
 metadata:
   name: telar
   labels:
     app.kubernetes.io/name: telar
 spec:
+  serviceName: telar-peers
   replicas: 2
+  # Replicas start and stop independently; none waits for another.
+  podManagementPolicy: Parallel
   selector:
     matchLabels:
       app.kubernetes.io/name: telar
-  strategy:
+  updateStrategy:
     type: RollingUpdate
-    rollingUpdate:
-      maxSurge: 1
-      maxUnavailable: 0
+  persistentVolumeClaimRetentionPolicy:
+    whenDeleted: Retain
+    whenScaled: Retain
   template:
     metadata:
       labels:
@@ -69,6 +76,13 @@ spec:
               value: /data
             - name: TELAR_MAX_SESSIONS
               value: "32"
+            # A catalogue shared by every replica (optional): uncomment, with a Secret
+            # holding postgres://USER:PASSWORD@HOST:5432/telar under the key url.
+            # - name: TELAR_DATABASE_URL
+            #   valueFrom:
+            #     secretKeyRef:
+            #       name: telar-database
+            #       key: url
             - name: RUST_LOG
               value: info
           resources:
@@ -109,11 +123,20 @@ spec:
             - name: tmp
               mountPath: /tmp
       volumes:
-        # Recordings and study outputs of this replica. They live as long as the pod;
-        # mount a PersistentVolumeClaim here to keep them longer.
-        - name: data
-          emptyDir:
-            sizeLimit: 4Gi
         - name: tmp
           emptyDir:
             sizeLimit: 64Mi
+  # /data of each replica: its runs' files and, without TELAR_DATABASE_URL, its
+  # catalogue (telar.db). Kept when the pod is rescheduled, scaled down or deleted.
+  volumeClaimTemplates:
+    - apiVersion: v1
+      kind: PersistentVolumeClaim
+      metadata:
+        name: data
+        labels:
+          app.kubernetes.io/name: telar
+      spec:
+        accessModes: ["ReadWriteOnce"]
+        resources:
+          requests:
+            storage: 10Gi
