@@ -119,6 +119,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
         },
         study_limits: StudyLimits::default(),
         database: Default::default(),
+        retention: Default::default(),
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica: Default::default(),

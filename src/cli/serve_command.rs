@@ -9,6 +9,7 @@ use clap::Args;
 
 use crate::server::{ReplicaConfig, ServerConfig, serve as run_server};
 use crate::session::Limits;
+use crate::session::retention::Retention;
 use crate::session::study_jobs::StudyLimits;
 use crate::store::Database;
 
@@ -32,6 +33,14 @@ pub struct ServeArgs {
         hide_default_value = true
     )]
     pub database: String,
+    /// Keep this replica's N newest runs; older ended ones are removed with
+    /// their files (0: keep all). A live run is never removed.
+    #[arg(long, env = "TELAR_KEEP_RUNS", default_value_t = 0)]
+    pub keep_runs: usize,
+    /// Remove this replica's ended runs older than D days, with their files
+    /// (0: keep all).
+    #[arg(long, env = "TELAR_KEEP_DAYS", default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=36_500))]
+    pub keep_days: u64,
     /// Sessions alive at once.
     #[arg(long, env = "TELAR_MAX_SESSIONS", default_value_t = Limits::default().max_sessions)]
     pub max_sessions: usize,
@@ -156,6 +165,10 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             threads: a.study_threads,
         },
         database,
+        retention: Retention {
+            keep_runs: (a.keep_runs > 0).then_some(a.keep_runs),
+            keep_days: (a.keep_days > 0).then_some(a.keep_days),
+        },
         allowed_origins: a.allow_origin,
         allowed_hosts: a.allow_host,
         replica: ReplicaConfig {

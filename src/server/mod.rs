@@ -29,6 +29,7 @@ use tokio::sync::watch;
 pub use error::ApiError;
 pub use replica::ReplicaConfig;
 
+use crate::session::retention::Retention;
 use crate::session::study_jobs::{StudyLimits, StudyRegistry};
 use crate::session::{Limits, Registry};
 use crate::store::{Database, Store, StoreError};
@@ -42,6 +43,8 @@ pub struct ServerConfig {
     pub study_limits: StudyLimits,
     /// Where the run catalogue is (`--database`).
     pub database: Database,
+    /// Which ended runs are removed (`--keep-runs`, `--keep-days`).
+    pub retention: Retention,
     /// Origins allowed on the WebSocket upgrade besides the server's own
     /// (`scheme://host[:port]`, or `*` for any).
     pub allowed_origins: Vec<String>,
@@ -147,10 +150,23 @@ pub async fn serve_app(listener: tokio::net::TcpListener, state: AppState, drain
 
 /// Now and then, stop sessions that nobody has watched or asked about for
 /// the idle timeout (realtime ones, and batch ones that have ended).
-async fn reap_idle(state: AppState) {
+async fn reap_idle(state: AppState, retention: Retention, data_dir: PathBuf) {
     let mut tick = tokio::time::interval(Duration::from_secs(5));
-    loop {
+    let replica = state.replica.name.clone().unwrap_or_default();
+    for round in 0u64.. {
         tick.tick().await;
+        // Retention once a minute (and before serving, in `serve`).
+        if round % 12 == 11 && !retention.is_unbounded() {
+            let (store, dir, replica) =
+                (Arc::clone(&state.store), data_dir.clone(), replica.clone());
+            let pruned = tokio::task::spawn_blocking(move || {
+                crate::session::retention::prune(&store, &dir, &replica, retention)
+            })
+            .await;
+            if let Ok(Err(e)) = pruned {
+                tracing::error!("retention: {e}");
+            }
+        }
         let timeout = state.registry.limits.idle_timeout;
         for s in state.registry.list() {
             // A batch run that is still going is working, not idle.
@@ -182,6 +198,15 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let (state, shutdown_tx) = AppState::new(&config)?;
     let replica = config.replica.name.clone().unwrap_or_default();
     let interrupted = crate::session::recovery::recover(&state.store, &config.data_dir, &replica)?;
+    let pruned = crate::session::retention::prune(
+        &state.store,
+        &config.data_dir,
+        &replica,
+        config.retention,
+    )?;
+    if !pruned.is_empty() {
+        tracing::info!(runs = ?pruned, "removed runs past --keep-runs or --keep-days");
+    }
     if !interrupted.is_empty() {
         tracing::warn!(
             runs = ?interrupted,
@@ -195,7 +220,11 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
         "telar serving"
     );
     eprintln!("telar: listening on http://{local}");
-    let reaper = tokio::spawn(reap_idle(state.clone()));
+    let reaper = tokio::spawn(reap_idle(
+        state.clone(),
+        config.retention,
+        config.data_dir.clone(),
+    ));
     let registry = Arc::clone(&state.registry);
     let studies = Arc::clone(&state.studies);
     let solves = Arc::clone(&state.solves);

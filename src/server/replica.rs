@@ -314,8 +314,15 @@ mod tests {
         assert_eq!(id_in_path("/api/v1/sessions"), None);
         assert_eq!(id_in_path("/api/v1/sessions/"), None);
         assert_eq!(id_in_path("/healthz"), None);
-        assert_eq!(id_in_path("/api/v1/runs/b.s3/files/series.csv"), Some("b.s3"));
-        assert_eq!(id_in_path("/api/v1/runs/b.s3"), None, "a shared catalogue answers");
+        assert_eq!(
+            id_in_path("/api/v1/runs/b.s3/files/series.csv"),
+            Some("b.s3")
+        );
+        assert_eq!(
+            id_in_path("/api/v1/runs/b.s3"),
+            None,
+            "a shared catalogue answers"
+        );
         assert_eq!(id_in_path("/api/v1/runs"), None);
     }
 

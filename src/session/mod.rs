@@ -9,6 +9,7 @@
 
 mod frame;
 pub mod recovery;
+pub mod retention;
 pub mod run_log;
 pub mod solves;
 pub mod study_jobs;

@@ -238,6 +238,7 @@ fn serve_config(
         limits,
         study_limits,
         database: Default::default(),
+        retention: Default::default(),
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica,

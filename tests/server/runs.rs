@@ -312,3 +312,44 @@ async fn runs_outlive_a_restart_on_postgres() {
     let url = pg.new_database("restart");
     restart_keeps_every_run(&["--database", &url], false).await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn keep_runs_removes_the_oldest_ended_runs_with_their_files() {
+    let data = tempfile::tempdir().expect("tempdir");
+    let client = reqwest::Client::new();
+    let (child, base) = common::spawn_server_with(data.path(), &[]);
+    let mut child = common::Guard(child);
+    let sessions = format!("{base}/api/v1/sessions");
+    let mut ids = Vec::new();
+    for _ in 0..4 {
+        let v = post(
+            &client,
+            sessions.clone(),
+            json!({ "spec": batch_spec(), "mode": "batch", "record": true }),
+        )
+        .await;
+        let id = v["id"].as_str().expect("id").to_string();
+        wait_status(&client, &format!("{base}/api/v1/runs/{id}"), "finished").await;
+        ids.push(id);
+    }
+    common::sigterm_exits_zero_within(&mut child.0, Duration::from_secs(5));
+
+    let (child, base) = common::spawn_server_with(data.path(), &["--keep-runs", "2"]);
+    let _child = common::Guard(child);
+    let list = common::get_json(&client, format!("{base}/api/v1/runs")).await;
+    let kept: Vec<&str> = list["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| r["id"].as_str().expect("id"))
+        .collect();
+    assert_eq!(
+        kept,
+        [ids[3].as_str(), ids[2].as_str()],
+        "the two newest: {list}"
+    );
+    for (k, id) in ids.iter().enumerate() {
+        let folder = data.path().join("sessions").join(id);
+        assert_eq!(folder.exists(), k >= 2, "{id}'s folder");
+    }
+}
