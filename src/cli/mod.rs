@@ -1,11 +1,13 @@
 //! The `telar` command line: `serve`, `run`, `equilibrium`, `validate`,
-//! `study`, `bench`.
+//! `study`, `replay`, `bench`.
 
 mod bench_command;
 mod bench_workload;
+mod data_args;
 mod equilibrium_command;
 mod healthcheck_command;
 mod load_command;
+mod replay_command;
 mod run_command;
 mod serve_command;
 mod study_command;
@@ -102,6 +104,9 @@ pub enum Command {
     /// Run one of the report's studies, or a sweep from a study spec: a
     /// folder of CSV series, summaries, SVG/PNG plots and report.md.
     Study(study_command::StudyArgs),
+    /// Run a session of a data directory again from its log, checking
+    /// every frame's state hash against the original's.
+    Replay(replay_command::ReplayArgs),
     /// Check a spec and print what it describes, or what is wrong with it.
     Validate {
         /// The cloth spec (JSON).
@@ -158,6 +163,7 @@ pub fn main(cli: Cli) -> ExitCode {
         } => equilibrium_command::equilibrium(&spec, out, tolerance, max_iterations),
         Command::Validate { spec } => run_command::validate(&spec),
         Command::Study(args) => study_command::study(args),
+        Command::Replay(args) => replay_command::replay(args),
         Command::Bench {
             sizes,
             threads,

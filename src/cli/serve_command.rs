@@ -1,7 +1,6 @@
 //! `telar serve`.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -11,7 +10,6 @@ use crate::server::{ReplicaConfig, ServerConfig, serve as run_server};
 use crate::session::Limits;
 use crate::session::retention::Retention;
 use crate::session::study_jobs::StudyLimits;
-use crate::store::Database;
 
 /// Settings of `telar serve`; each also reads an environment variable.
 #[derive(Debug, Args)]
@@ -19,20 +17,8 @@ pub struct ServeArgs {
     /// Address to listen on.
     #[arg(long, env = "TELAR_ADDR", default_value = "127.0.0.1:8080")]
     pub addr: SocketAddr,
-    /// Where recorded sessions are written (`DIR/sessions/<id>/`).
-    #[arg(long, env = "TELAR_DATA_DIR", default_value = "data")]
-    pub data_dir: PathBuf,
-    /// The run catalogue: empty for SQLite in the data directory
-    /// (`DIR/telar.db`), `sqlite:PATH`, or `postgres://USER:PASSWORD@HOST:PORT/DB`
-    /// for one that replicas share. Its value is never printed.
-    #[arg(
-        long,
-        env = "TELAR_DATABASE_URL",
-        default_value = "",
-        hide_env_values = true,
-        hide_default_value = true
-    )]
-    pub database: String,
+    #[command(flatten)]
+    pub data: super::data_args::DataArgs,
     /// Keep this replica's N newest runs; older ended ones are removed with
     /// their files (0: keep all). A live run is never removed.
     #[arg(long, env = "TELAR_KEEP_RUNS", default_value_t = 0)]
@@ -131,7 +117,7 @@ pub struct ServeArgs {
 const MAX_WS_SECONDS: u64 = 86_400;
 
 pub fn serve(a: ServeArgs) -> ExitCode {
-    let database = match Database::parse(&a.database) {
+    let database = match a.data.database() {
         Ok(d) => d,
         Err(e) => {
             eprintln!("telar serve: --database: {e}");
@@ -140,7 +126,7 @@ pub fn serve(a: ServeArgs) -> ExitCode {
     };
     let config = ServerConfig {
         addr: a.addr,
-        data_dir: a.data_dir,
+        data_dir: a.data.data_dir,
         limits: Limits {
             max_sessions: a.max_sessions,
             max_particles_per_session: a.max_particles,

@@ -18,7 +18,7 @@ const NAME: &str = "postgres";
 /// The advisory lock migrations hold (any constant shared by all replicas).
 const MIGRATION_LOCK: i64 = 0x0074_656c_6172;
 
-type Job = Box<dyn FnOnce(&mut Option<Client>) + Send>;
+type Job = Box<dyn FnOnce(Result<&mut Client, &str>) + Send>;
 /// The parameters of a statement, as the client takes them.
 type Refs<'a> = [&'a (dyn ToSql + Sync)];
 /// A statement run by the client.
@@ -85,11 +85,20 @@ impl Postgres {
             .name("telar-postgres".into())
             .spawn(move || {
                 let mut client: Option<Client> = None;
+                let mut failure = String::new();
                 for job in rx {
                     if client.as_ref().is_none_or(Client::is_closed) {
-                        client = Client::connect(&url, NoTls).ok();
+                        // The client's error names the host, never the password.
+                        client = Client::connect(&url, NoTls)
+                            .map_err(|e| {
+                                failure = format!("cannot connect to {}: {e}", super::redact(&url))
+                            })
+                            .ok();
                     }
-                    job(&mut client);
+                    match client.as_mut() {
+                        Some(c) => job(Ok(c)),
+                        None => job(Err(&failure)),
+                    }
                 }
             })
             .map_err(err)?;
@@ -109,8 +118,8 @@ impl Postgres {
         let (tx, rx) = channel();
         let job: Job = Box::new(move |client| {
             let out = match client {
-                Some(c) => f(c).map_err(pg_err),
-                None => Err(err("cannot connect to the server")),
+                Ok(c) => f(c).map_err(pg_err),
+                Err(why) => Err(err(why)),
             };
             let _ = tx.send(out);
         });

@@ -5,4 +5,5 @@
 mod common;
 
 mod frame_fixture;
+mod replay_cli;
 mod run_cli;
