@@ -33,3 +33,12 @@ export const createSession = (body) => api("POST", "/api/v1/sessions", body);
 export const getSession = (id) => api("GET", sessionPath(id));
 
 export const deleteSession = (id) => api("DELETE", sessionPath(id));
+
+// GET /api/v1/runs: the catalogue, newest first.
+export const listRuns = (query = "") => api("GET", `/api/v1/runs${query}`);
+
+// POST /api/v1/sessions {replay}: session `id` again from its log.
+export const replaySession = (id, mode) => api("POST", "/api/v1/sessions", mode ? { replay: id, mode } : { replay: id });
+
+// POST /api/v1/sessions/{id}/fork: a new live session from a frame's step.
+export const forkSession = (id, atStep) => api("POST", `${sessionPath(id)}/fork`, { at_step: atStep });

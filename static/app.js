@@ -13,6 +13,7 @@ import { Stream } from "./stream.js";
 import { Controls, fillPresets } from "./controls.js";
 import { Drawing } from "./drawing.js";
 import { ClothView } from "./render.js";
+import { Runs } from "./runs.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -230,6 +231,7 @@ function main() {
     view.dirty = true;
   };
   controls.setup();
+  new Runs({ telar, join, banner }).setup();
   renderStatus();
   drawing.start();
   const id = new URLSearchParams(location.search).get("session");

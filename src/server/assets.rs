@@ -66,6 +66,11 @@ const FILES: &[(&str, &str, &[u8])] = &[
         include_bytes!("../../static/presets.js"),
     ),
     (
+        "runs.js",
+        "text/javascript; charset=utf-8",
+        include_bytes!("../../static/runs.js"),
+    ),
+    (
         "api.js",
         "text/javascript; charset=utf-8",
         include_bytes!("../../static/api.js"),

@@ -148,6 +148,48 @@ test("viewer: create, draw, wind, pin, drag", async () => {
   await page.close();
 });
 
+test("viewer: fork here, and replay from the list of runs", async () => {
+  const problems = [];
+  const page = await newPage(problems);
+  const id = await createFromPreset(page, "two-corners");
+  await page.fill("#wind-visc", "0.5");
+  await page.locator("#wind-speed").fill("4");
+  await page.click("#wind-apply");
+  await page.waitForSelector('#acks li[data-op="wind"][data-state="applied"]', { timeout: 10000 });
+  await page.waitForTimeout(500);
+
+  // Fork here: a new session from the frame on screen, joined and drawn.
+  await page.click("#fork");
+  const fork = await page.waitForFunction((old) => window.telar.sessionId !== old && window.telar.sessionId, id, { timeout: 10000 }).then((h) => h.jsonValue());
+  const forked = await until("the fork's first frame checked", async () => {
+    const s = await rest(`/api/v1/sessions/${fork}`);
+    return s.replay && s.replay.checked === 1 ? s : null;
+  });
+  assert.equal(forked.fork_of.id, id);
+  assert.equal(forked.replay.mismatched, 0, "the fork starts from the original's frame, bit for bit");
+  const drawn = await page.evaluate(() => window.telar.framesDrawn);
+  await page.waitForFunction((n) => window.telar.framesDrawn > n + 3, drawn, { timeout: 10000 });
+  assert.equal(await page.locator("#err-fork").textContent(), "");
+
+  // The runs list has both; Replay on the original joins its replay.
+  await page.click("#runs-refresh");
+  await page.waitForSelector(`#runs-list li[data-id="${fork}"]`, { timeout: 10000 });
+  await page.click(`#runs-list li[data-id="${id}"] button.replay`);
+  const replay = await page.waitForFunction((f) => window.telar.sessionId !== f && window.telar.sessionId, fork, { timeout: 10000 }).then((h) => h.jsonValue());
+  const r = await rest(`/api/v1/sessions/${replay}`);
+  assert.equal(r.replay_of, id);
+  await until("the replay's frames checked", async () => {
+    const s = await rest(`/api/v1/sessions/${replay}`);
+    return s.replay.checked > 5 ? s : null;
+  });
+  const s = await rest(`/api/v1/sessions/${replay}`);
+  assert.equal(s.replay.mismatched, 0, JSON.stringify(s.replay));
+  await page.screenshot({ path: join(shots, "viewer-runs.png") });
+  assert.deepEqual(problems, []);
+  for (const sid of [id, fork, replay]) await fetch(`${base}/api/v1/sessions/${sid}`, { method: "DELETE" });
+  await page.close();
+});
+
 test("viewer: validation error beside its field; ?session= joins; reconnects; divergence shown", async () => {
   const problems = [];
   const page = await newPage(problems);
