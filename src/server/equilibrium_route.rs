@@ -11,7 +11,7 @@ use axum::http::StatusCode;
 use serde::Deserialize;
 use serde_json::Value;
 
-use super::json::ApiJson;
+use super::json_body::ApiJson;
 use super::{ApiError, AppState};
 use crate::cloth::equilibrium::{DEFAULT_MAX_ITERATIONS, EquilibriumOptions};
 use crate::session::solves::{Cancel, Refused, StopReason};

@@ -7,7 +7,7 @@ mod equilibrium_route;
 mod error;
 mod file_download;
 mod guard;
-mod json;
+mod json_body;
 pub mod listen;
 mod offload;
 pub mod replica;
@@ -131,7 +131,7 @@ pub fn app(state: AppState) -> Router {
             guard::guard,
         ))
         .layer(DefaultBodyLimit::max(limit))
-        .layer(axum::Extension(json::BodyLimit(limit)))
+        .layer(axum::Extension(json_body::BodyLimit(limit)))
         .with_state(state)
 }
 

@@ -15,7 +15,7 @@ use axum::routing::{MethodRouter, delete, get, post, put};
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use super::json::{ApiJson, body_text, parse_body};
+use super::json_body::{ApiJson, body_text, parse_body};
 use super::offload::blocking;
 use super::replica::ReplicaView;
 use super::{ApiError, AppState, equilibrium_route, runs_route, studies, ws};

@@ -17,7 +17,7 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use super::json::{body_text, parse_body_allowing};
+use super::json_body::{body_text, parse_body_allowing};
 use super::{ApiError, AppState};
 use crate::session::study_jobs::{CANCEL_WAIT, CreateStudy, End, Study, StudyError, StudyStatus};
 use crate::study::Finding;

@@ -16,7 +16,7 @@ use serde_json::{Value, json};
 use tokio::sync::broadcast::error::RecvError;
 use tokio::sync::watch;
 
-use super::json::parse_body;
+use super::json_body::parse_body;
 use super::{ApiError, AppState, ws_close};
 use crate::io::frame_codec;
 use crate::session::{Control, Frame, Session};
