@@ -2719,7 +2719,7 @@ components:
       properties:
         state_hash:
           type: string
-          description: 64-bit FNV-1a of every position and velocity, bit for bit, in 16 hex digits; a replay's frame has its original's.
+          description: 64-bit FNV-1a (a whole f64 at a time) of every position and velocity, bit for bit, in 16 hex digits; a replay's frame has its original's.
           example: 9f1c0a4b5e6d7c8a
         step:
           type: integer
