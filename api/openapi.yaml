@@ -3213,7 +3213,8 @@ components:
         status:
           type: string
           description: |
-            `running` until it ends; then a session's `finished`, `diverged`
+            `running` until it ends (`paused` for a session paused now, as its
+            replica sees it); then a session's `finished`, `diverged`
             or `stopped`, a study's `done`, `failed` or `cancelled`, or
             `interrupted` when its server stopped (a crash) before it ended.
         created: { type: string, description: RFC 3339, UTC. }

@@ -127,8 +127,20 @@ fn parse_query(q: &BTreeMap<String, String>) -> Result<(RunQuery, usize), ApiErr
     Ok((query, limit))
 }
 
+/// A run's status: the catalogue's, or, for a session live on this
+/// replica, its status now (`paused` is not written to the catalogue).
+fn status(state: &AppState, r: &RunRecord) -> String {
+    match (r.status.as_str(), r.kind) {
+        ("running", RunKind::Session) => state
+            .registry
+            .get(&r.id)
+            .map_or_else(|| r.status.clone(), |s| s.live().status.name().to_string()),
+        _ => r.status.clone(),
+    }
+}
+
 /// A run as the API shows it; its spec only when `full`.
-fn view(r: &RunRecord, full: bool) -> Value {
+fn view(state: &AppState, r: &RunRecord, full: bool) -> Value {
     let files: BTreeMap<&str, String> = r
         .files
         .iter()
@@ -138,7 +150,7 @@ fn view(r: &RunRecord, full: bool) -> Value {
         "id": r.id,
         "kind": r.kind,
         "name": r.name,
-        "status": r.status,
+        "status": status(state, r),
         "created": r.created,
         "replica": r.replica,
         "files": files,
@@ -171,7 +183,7 @@ pub async fn list(
         rows.truncate(limit);
         rows.last().map(|r| r.seq.to_string())
     });
-    let runs: Vec<Value> = rows.iter().map(|r| view(r, false)).collect();
+    let runs: Vec<Value> = rows.iter().map(|r| view(&state, r, false)).collect();
     Ok(Json(json!({ "runs": runs, "next_cursor": next.flatten() })))
 }
 
@@ -188,7 +200,8 @@ pub async fn get_one(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Value>, ApiError> {
-    Ok(Json(view(&find(&state, &id).await?, true)))
+    let run = find(&state, &id).await?;
+    Ok(Json(view(&state, &run, true)))
 }
 
 pub async fn file(

@@ -146,6 +146,11 @@ async fn restart_keeps_every_run(args: &[&str], embedded: bool) {
     let live_id = live["id"].as_str().expect("id").to_string();
     let control = |op: &str| format!("{sessions}/{live_id}/{op}");
     post(&client, control("pause"), json!({})).await;
+    let paused = common::get_json(&client, format!("{base}/api/v1/runs/{live_id}")).await;
+    assert_eq!(
+        paused["status"], "paused",
+        "a live session's status now: {paused}"
+    );
     post(&client, control("resume"), json!({})).await;
     let r = client
         .put(control("wind"))
