@@ -451,6 +451,8 @@ pub struct Registry {
     id_prefix: String,
     /// The catalogue every session is a row of.
     pub store: Arc<Store>,
+    /// Held while a session is created (see `launch`).
+    creating: Mutex<()>,
     /// This replica's name in the catalogue (empty when alone).
     replica: String,
     pub counters: Counters,
@@ -467,6 +469,7 @@ impl Registry {
             data_dir: data_dir.to_path_buf(),
             id_prefix: replica.map(|r| format!("{r}.")).unwrap_or_default(),
             store,
+            creating: Mutex::new(()),
             replica: replica.unwrap_or_default().to_string(),
             counters: Counters::default(),
             shutting_down: AtomicBool::new(false),
@@ -646,7 +649,11 @@ impl Registry {
             )
             .map_err(|e| SessionError::Store(e.to_string()))?;
         let folder = self.data_dir.join("sessions").join(&id);
-        let mut sessions = lock(&self.sessions);
+        // Creations one at a time, so that the limits checked here still
+        // hold when the session is added; the map itself is locked only to
+        // look and to add, never across the catalogue's write.
+        let _creating = lock(&self.creating);
+        let sessions = lock(&self.sessions);
         if sessions.len() >= self.limits.max_sessions {
             return Err(SessionError::Limit(format!(
                 "{} sessions are open, the limit; delete one first",
@@ -660,6 +667,7 @@ impl Registry {
                 self.limits.max_total_particles
             )));
         }
+        drop(sessions);
         let row = RunRecord::started(
             &id,
             RunKind::Session,
@@ -691,8 +699,7 @@ impl Registry {
             logged,
             script,
         );
-        sessions.insert(id, Arc::clone(&session));
-        drop(sessions);
+        lock(&self.sessions).insert(id, Arc::clone(&session));
         self.counters
             .sessions_created
             .fetch_add(1, Ordering::Relaxed);

@@ -190,10 +190,17 @@ impl Study {
 
     /// Record how the worker ended, unless the study already has an end.
     fn finish(&self, end: End) {
-        let mut e = lock(&self.end);
-        if matches!(*e, End::Running) {
+        let first = {
+            let mut e = lock(&self.end);
+            let first = matches!(*e, End::Running);
+            if first {
+                *e = end.clone();
+            }
+            first
+        };
+        // The catalogue is written outside the lock that views read.
+        if first {
             self.catalogue_end(&end);
-            *e = end;
         }
     }
 
@@ -262,6 +269,8 @@ pub struct StudyRegistry {
     /// This replica's name in the catalogue (empty when alone).
     replica: String,
     store: Arc<Store>,
+    /// Held while a study is created (see `create`).
+    creating: Mutex<()>,
     shutting_down: AtomicBool,
 }
 
@@ -290,6 +299,7 @@ impl StudyRegistry {
             id_prefix: replica.map(|r| format!("{r}.")).unwrap_or_default(),
             replica: replica.unwrap_or_default().to_string(),
             store,
+            creating: Mutex::new(()),
             shutting_down: AtomicBool::new(false),
         }
     }
@@ -314,10 +324,12 @@ impl StudyRegistry {
             .fresh_id("study", &format!("{}st", self.id_prefix), &self.dir)
             .map_err(|e| StudyError::Store(e.to_string()))?;
         let dir = self.dir.join(&id);
-        let dropped_at;
-        let mut dropped = None;
-        let study = {
-            let mut studies = lock(&self.studies);
+        // Creations one at a time, so that the limits checked here still
+        // hold when the study is added; the list itself is locked only to
+        // look and to change, never across the catalogue's write.
+        let _creating = lock(&self.creating);
+        let to_drop = {
+            let studies = lock(&self.studies);
             let running = studies
                 .iter()
                 .filter(|s| s.status() == StudyStatus::Running)
@@ -328,12 +340,12 @@ impl StudyRegistry {
                          (--max-studies-running); wait for one to end or delete it"
                 )));
             }
-            dropped_at = if studies.len() >= self.max_kept {
-                match studies
-                    .iter()
-                    .position(|s| s.status() != StudyStatus::Running)
-                {
-                    Some(k) => Some(k),
+            if studies.len() < self.max_kept {
+                None
+            } else {
+                let ended = studies.iter().find(|s| s.status() != StudyStatus::Running);
+                match ended {
+                    Some(s) => Some(s.id.clone()),
                     None => {
                         return Err(StudyError::LimitReached(format!(
                             "{} studies are kept, this server's limit \
@@ -342,39 +354,40 @@ impl StudyRegistry {
                         )));
                     }
                 }
-            } else {
-                None
-            };
-            let progress = Progress::default();
-            progress.runs_total.store(plan.runs(), Ordering::Relaxed);
-            let study = Arc::new(Study {
-                id: id.clone(),
-                name: plan.spec.name.clone(),
-                title: plan.spec.title.clone(),
-                created: timestamp::now(),
-                threads: self.threads,
-                dir: dir.clone(),
-                progress,
-                end: Mutex::new(End::Running),
-                worker: Mutex::new(None),
-                store: Arc::clone(&self.store),
-            });
-            self.store
-                .insert(&RunRecord::started(
-                    &id,
-                    RunKind::Study,
-                    None,
-                    &plan.spec.name,
-                    serde_json::to_value(&plan.spec).unwrap_or_default(),
-                    &self.replica,
-                    Some(format!("studies/{id}")),
-                ))
-                .map_err(|e| StudyError::Store(e.to_string()))?;
-            if let Some(k) = dropped_at {
-                dropped = Some(studies.remove(k));
             }
+        };
+        let progress = Progress::default();
+        progress.runs_total.store(plan.runs(), Ordering::Relaxed);
+        let study = Arc::new(Study {
+            id: id.clone(),
+            name: plan.spec.name.clone(),
+            title: plan.spec.title.clone(),
+            created: timestamp::now(),
+            threads: self.threads,
+            dir: dir.clone(),
+            progress,
+            end: Mutex::new(End::Running),
+            worker: Mutex::new(None),
+            store: Arc::clone(&self.store),
+        });
+        self.store
+            .insert(&RunRecord::started(
+                &id,
+                RunKind::Study,
+                None,
+                &plan.spec.name,
+                serde_json::to_value(&plan.spec).unwrap_or_default(),
+                &self.replica,
+                Some(format!("studies/{id}")),
+            ))
+            .map_err(|e| StudyError::Store(e.to_string()))?;
+        let dropped = {
+            let mut studies = lock(&self.studies);
+            let dropped = to_drop
+                .and_then(|old| studies.iter().position(|s| s.id == old))
+                .map(|k| studies.remove(k));
             studies.push(Arc::clone(&study));
-            study
+            dropped
         };
         if let Some(old) = dropped {
             tracing::info!(id = %old.id, "dropping the oldest ended study");
