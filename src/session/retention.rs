@@ -36,6 +36,7 @@ fn expired(
     let mut before = None;
     loop {
         let page = store.list(&RunQuery {
+            replica: Some(replica.to_string()),
             before_seq: before,
             limit: 500,
             ..RunQuery::default()
@@ -44,7 +45,7 @@ fn expired(
             return Ok(out);
         };
         before = Some(last.seq);
-        for run in page.into_iter().filter(|r| r.replica == replica) {
+        for run in page {
             kept += 1;
             let too_many = keep.keep_runs.is_some_and(|n| kept > n);
             let too_old = cutoff.is_some_and(|c| run.created_ms < c);

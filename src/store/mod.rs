@@ -243,6 +243,9 @@ impl Store {
         if let Some(m) = &q.mode {
             add("mode = ?", Param::Text(m.clone()));
         }
+        if let Some(r) = &q.replica {
+            add("replica = ?", Param::Text(r.clone()));
+        }
         if let Some(ms) = q.since_ms {
             add("created_ms >= ?", Param::Int(ms));
         }

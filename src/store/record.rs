@@ -88,6 +88,8 @@ pub struct RunQuery {
     pub status: Option<String>,
     pub kind: Option<RunKind>,
     pub mode: Option<String>,
+    /// Runs of this replica only.
+    pub replica: Option<String>,
     /// Created at or after (milliseconds since 1970).
     pub since_ms: Option<i64>,
     pub before_seq: Option<i64>,

@@ -137,6 +137,13 @@ fn check_backend(open: &dyn Fn() -> Store) {
         }),
         "b.s1 st1 s2"
     );
+    assert_eq!(
+        q(RunQuery {
+            replica: Some("b".into()),
+            ..Default::default()
+        }),
+        "b.s1"
+    );
 
     // A server (replica "") starting after a crash: its running rows are
     // interrupted, replica b's are not.
