@@ -235,6 +235,14 @@ mod tests {
     }
 
     #[test]
+    fn a_page_is_50_runs_unless_limit_says_otherwise() {
+        let (query, limit) = parse_query(&q(&[])).expect("valid");
+        assert_eq!((limit, query.limit), (50, 51));
+        let (_, limit) = parse_query(&q(&[("limit", "500")])).expect("the most");
+        assert_eq!(limit, 500);
+    }
+
+    #[test]
     fn filters_are_read_and_bad_ones_named() {
         let (query, limit) = parse_query(&q(&[
             ("status", "finished"),

@@ -281,6 +281,27 @@ pub async fn get_json(client: &reqwest::Client, url: String) -> serde_json::Valu
     r.json().await.expect("json")
 }
 
+/// GET `url` until `done` holds for its JSON (within `limit`); that JSON.
+pub async fn poll_json(
+    client: &reqwest::Client,
+    url: &str,
+    limit: std::time::Duration,
+    done: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let start = std::time::Instant::now();
+    loop {
+        let v = get_json(client, url.to_string()).await;
+        if done(&v) {
+            return v;
+        }
+        assert!(
+            start.elapsed() < limit,
+            "{url} not as awaited within {limit:?}: {v}"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+}
+
 /// CPU seconds the process `pid` has used (user + system).
 pub fn cpu_seconds(pid: u32) -> f64 {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("stat");

@@ -7,7 +7,7 @@
 //! from that frame's exact state; a different control from there gives a
 //! different run, and the original's files are unchanged.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::{Value, json};
 
@@ -39,15 +39,7 @@ async fn send(r: reqwest::RequestBuilder) -> (u16, Value) {
 
 /// Poll `url` until `done(view)` (60 s at most).
 async fn wait(client: &reqwest::Client, url: &str, done: impl Fn(&Value) -> bool) -> Value {
-    let start = Instant::now();
-    loop {
-        let v = common::get_json(client, url.to_string()).await;
-        if done(&v) {
-            return v;
-        }
-        assert!(start.elapsed() < Duration::from_secs(60), "{url}: {v}");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    common::poll_json(client, url, Duration::from_secs(60), done).await
 }
 
 async fn text(client: &reqwest::Client, url: String) -> String {

@@ -6,7 +6,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::{Value, json};
 
@@ -47,18 +47,10 @@ async fn post(client: &reqwest::Client, url: String, body: Value) -> Value {
 
 /// Poll `url` until its `status` is `want` (20 s at most).
 async fn wait_status(client: &reqwest::Client, url: &str, want: &str) -> Value {
-    let start = Instant::now();
-    loop {
-        let v = common::get_json(client, url.to_string()).await;
-        if v["status"] == want {
-            return v;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "{url} never {want}: {v}"
-        );
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    common::poll_json(client, url, Duration::from_secs(20), |v| {
+        v["status"] == want
+    })
+    .await
 }
 
 /// Every run's files, downloaded through `/api/v1/runs`.
