@@ -70,6 +70,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::checkpoint::{CheckpointError, Reader, Writer};
 use super::forces::ForceModel;
 use super::mesh::{Springs, springs_of};
 use super::state::{Field3, State};
@@ -394,6 +395,23 @@ impl LinearisedStep {
     /// Forget the last solution (the next solve starts from `dv = 0`).
     pub fn reset(&mut self) {
         self.dv.fill(V3::zeros());
+    }
+
+    /// The last solution (the next solve's first guess) and its
+    /// iterations, for a checkpoint.
+    pub fn save_history(&self, w: &mut Writer) {
+        w.vec3s(&self.dv);
+        w.u64(u64::from(self.iterations));
+    }
+
+    /// Read back what [`Self::save_history`] wrote.
+    pub fn load_history(&mut self, r: &mut Reader) -> Result<(), CheckpointError> {
+        r.vec3s_into(&mut self.dv, "the implicit step's last solution")?;
+        let n = r.u64("the implicit step's iterations")?;
+        self.iterations = u32::try_from(n).map_err(|_| {
+            CheckpointError(format!("the implicit step's iterations: {n} is too many"))
+        })?;
+        Ok(())
     }
 
     /// Copy the state into [`Self::x`], [`Self::v`] and [`Self::free`]

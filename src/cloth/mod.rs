@@ -4,6 +4,7 @@
 //! -> `sim` (state + `forces` + `integrators`) -> `observe` (what is measured).
 
 pub mod checker;
+pub mod checkpoint;
 pub mod contact;
 pub mod equilibrium;
 pub mod forces;

@@ -25,6 +25,8 @@ use super::state::{Field3, State};
 use super::strain_limit::{Books, Correction, StrainLimiter};
 use super::tearing::Tearer;
 
+mod snapshot;
+
 /// A run that went wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {

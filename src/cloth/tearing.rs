@@ -96,6 +96,39 @@ impl Tearer {
             return 0;
         }
         self.broken += newly;
+        self.springs_changed(mesh, forces);
+        forces.topology_generation += 1;
+        newly
+    }
+
+    /// Put back the tears of a checkpoint: the springs `broken` (indices
+    /// into the mesh's list) and the energy they held. The force model's
+    /// lists come out as tearing left them: the torn springs sorted by
+    /// their ends (a pair of particles has one spring at most), the
+    /// triangles in the mesh's order.
+    pub fn restore(&mut self, broken: &[usize], energy: f64, mesh: &Mesh, forces: &mut ForceModel) {
+        self.broken = broken.len();
+        self.broken_energy = energy;
+        if broken.is_empty() {
+            return;
+        }
+        let sp = &mesh.springs;
+        forces.alive = vec![true; sp.len()];
+        forces.torn.clear();
+        for &s in broken {
+            forces.alive[s] = false;
+            forces.torn.push(TornSpring {
+                a: sp.a[s] as usize,
+                b: sp.b[s] as usize,
+                k: sp.k[s],
+                rest: sp.rest[s],
+            });
+        }
+        self.springs_changed(mesh, forces);
+    }
+
+    /// After springs broke: the torn list in order, the triangles left.
+    fn springs_changed(&mut self, mesh: &Mesh, forces: &mut ForceModel) {
         // Sorted by near end, for the kernel (stable: list order within).
         forces.torn.sort_by_key(|t| (t.a, t.b));
         for (t, edges) in self.edges.iter().enumerate() {
@@ -112,7 +145,5 @@ impl Tearer {
             .map(|(t, _)| *t)
             .collect();
         forces.drop_triangles(&self.dropped);
-        forces.topology_generation += 1;
-        newly
     }
 }

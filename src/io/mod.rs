@@ -2,6 +2,7 @@
 //! summaries. Writers never leave a half-written record behind.
 
 pub mod atomic;
+pub mod checkpoint_file;
 pub mod csv;
 pub mod frame_codec;
 pub mod json;

@@ -9,7 +9,7 @@ pub mod ws_raw;
 /// keeps cores busy while another measures (one at a time per binary).
 pub static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
-use telar::cloth::spec::{ClothSpec, Method, Orientation, PinPreset};
+use telar::cloth::spec::{ClothSpec, GustSpec, Method, Orientation, PinPreset};
 use telar::cloth::{Params, Simulation};
 
 /// A spec with no gravity, damping or wind: a blank to fill in.
@@ -31,6 +31,68 @@ pub fn with_method(mut s: ClothSpec, method: Method, dt: f64) -> ClothSpec {
     s.integrator.dt = dt;
     s.run.record_interval = s.run.record_interval.max(dt);
     s
+}
+
+/// 80 x 60 (4800 particles: the passes split on two threads), viscous
+/// gusty wind, spring dampers (or none), drag, two pinned corners.
+pub fn gusty(method: Method, damper: f64) -> ClothSpec {
+    let mut s = blank(80, 60, Orientation::Vertical);
+    s.springs.topology = 12;
+    s.springs.stiffness = 5000.0;
+    s.springs.damper = damper;
+    s.gravity = [0.0, -9.8, 0.0];
+    s.damping = 0.2;
+    s.pins.preset = PinPreset::TopCorners;
+    s.wind.viscosity = 0.5;
+    s.wind.velocity = [0.0, 0.0, 2.0];
+    s.wind.gusts = Some(GustSpec {
+        every_steps: 5,
+        step: [0.1, 0.1, 0.1],
+        max: [3.0, 1.0, 3.0],
+    });
+    s.run.duration = 0.004;
+    s.run.record_interval = 0.001;
+    with_method(s, method, 1e-4)
+}
+
+/// Tearing under the strain limit and an aerodynamic wind, the right edge
+/// dragged away.
+pub fn torn(method: &str) -> ClothSpec {
+    serde_json::from_value(serde_json::json!({
+        "version": 1,
+        "grid": { "nx": 80, "ny": 60, "spacing": 0.02, "orientation": "vertical" },
+        "particle_mass": 0.01,
+        "springs": { "topology": 12, "stiffness": 200 },
+        "gravity": [0, -9.8, 0],
+        "damping": 0.01,
+        "wind": { "model": "aerodynamic", "velocity": [6, 0, 1], "air_density": 1.2,
+                  "drag_coefficient": 1.0, "lift_coefficient": 1.0 },
+        "strain_limit": { "structural": 0.1, "shear": 0.1, "bend": 0.1, "iterations": 5 },
+        "tearing": { "strain": 0.3 },
+        "pins": { "preset": "left_edge" },
+        "integrator": { "method": method, "dt": 5e-4 }
+    }))
+    .expect("spec")
+}
+
+/// Falling onto a sphere and a floor with friction, self-collision on.
+pub fn draped() -> ClothSpec {
+    serde_json::from_value(serde_json::json!({
+        "version": 1,
+        "grid": { "nx": 80, "ny": 60, "spacing": 0.02, "orientation": "horizontal" },
+        "particle_mass": 0.01,
+        "springs": { "topology": 8, "stiffness": 500 },
+        "gravity": [0, -9.8, 0],
+        "damping": 0.01,
+        "obstacles": [
+            { "shape": "sphere", "center": [0.8, -0.3, 0.6], "radius": 0.25, "thickness": 0.01, "friction": 0.4 },
+            { "shape": "plane", "point": [0, -0.05, 0], "normal": [0, 1, 0], "thickness": 0.01, "friction": 0.6 }
+        ],
+        "self_collision": { "thickness": 0.015, "stiffness": 500 },
+        "pins": { "preset": "none" },
+        "integrator": { "method": "beeman", "dt": 5e-4 }
+    }))
+    .expect("spec")
 }
 
 /// The report's set-ups (docs/model.md section 7) at stiffness `k` on an

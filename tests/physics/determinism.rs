@@ -2,7 +2,7 @@
 
 use crate::common;
 
-use common::{blank, sim, with_method};
+use common::{blank, draped, gusty, sim, torn, with_method};
 use telar::batch::run::{RunOptions, run};
 use telar::cloth::spec::{GustSpec, Method, Orientation, PinPreset};
 
@@ -17,27 +17,7 @@ fn bits(sim: &telar::cloth::Simulation) -> Vec<u64> {
 
 /// Large enough (80 x 60 = 4800 particles) for the parallel passes to split.
 fn spec(method: Method) -> telar::cloth::ClothSpec {
-    spec_with_damper(method, 0.3)
-}
-
-fn spec_with_damper(method: Method, damper: f64) -> telar::cloth::ClothSpec {
-    let mut s = blank(80, 60, Orientation::Vertical);
-    s.springs.topology = 12;
-    s.springs.stiffness = 5000.0;
-    s.springs.damper = damper;
-    s.gravity = [0.0, -9.8, 0.0];
-    s.damping = 0.2;
-    s.pins.preset = PinPreset::TopCorners;
-    s.wind.viscosity = 0.5;
-    s.wind.velocity = [0.0, 0.0, 2.0];
-    s.wind.gusts = Some(GustSpec {
-        every_steps: 5,
-        step: [0.1, 0.1, 0.1],
-        max: [3.0, 1.0, 3.0],
-    });
-    s.run.duration = 0.004;
-    s.run.record_interval = 0.001;
-    with_method(s, method, 1e-4)
+    gusty(method, 0.3)
 }
 
 #[test]
@@ -58,7 +38,7 @@ fn one_and_two_threads_give_bit_identical_states_for_every_integrator() {
 #[test]
 fn beeman_without_spring_dampers_is_bit_identical_on_one_and_two_threads() {
     // Without dampers Beeman takes its other pass (predicted velocities per row).
-    let s = spec_with_damper(Method::Beeman, 0.0);
+    let s = gusty(Method::Beeman, 0.0);
     let mut one = sim(&s, 1);
     let mut two = sim(&s, 2);
     one.advance(40).expect("stable");
@@ -139,38 +119,7 @@ fn slices_of_any_length_give_the_bits_of_one_advance() {
 /// the same bits on one and two threads, and each feature really acts.
 #[test]
 fn tearing_strain_limit_aero_and_contact_are_bit_identical_on_two_threads() {
-    use serde_json::json;
-    let torn: telar::cloth::ClothSpec = serde_json::from_value(json!({
-        "version": 1,
-        "grid": { "nx": 80, "ny": 60, "spacing": 0.02, "orientation": "vertical" },
-        "particle_mass": 0.01,
-        "springs": { "topology": 12, "stiffness": 200 },
-        "gravity": [0, -9.8, 0],
-        "damping": 0.01,
-        "wind": { "model": "aerodynamic", "velocity": [6, 0, 1], "air_density": 1.2,
-                  "drag_coefficient": 1.0, "lift_coefficient": 1.0 },
-        "strain_limit": { "structural": 0.1, "shear": 0.1, "bend": 0.1, "iterations": 5 },
-        "tearing": { "strain": 0.3 },
-        "pins": { "preset": "left_edge" },
-        "integrator": { "method": "beeman", "dt": 5e-4 }
-    }))
-    .expect("spec");
-    let draped: telar::cloth::ClothSpec = serde_json::from_value(json!({
-        "version": 1,
-        "grid": { "nx": 80, "ny": 60, "spacing": 0.02, "orientation": "horizontal" },
-        "particle_mass": 0.01,
-        "springs": { "topology": 8, "stiffness": 500 },
-        "gravity": [0, -9.8, 0],
-        "damping": 0.01,
-        "obstacles": [
-            { "shape": "sphere", "center": [0.8, -0.3, 0.6], "radius": 0.25, "thickness": 0.01, "friction": 0.4 },
-            { "shape": "plane", "point": [0, -0.05, 0], "normal": [0, 1, 0], "thickness": 0.01, "friction": 0.6 }
-        ],
-        "self_collision": { "thickness": 0.015, "stiffness": 500 },
-        "pins": { "preset": "none" },
-        "integrator": { "method": "beeman", "dt": 5e-4 }
-    }))
-    .expect("spec");
+    let (torn, draped) = (torn("beeman"), draped());
     for (name, spec) in [("torn", torn), ("draped", draped)] {
         let (mut one, mut two) = (sim(&spec, 1), sim(&spec, 2));
         assert_eq!(

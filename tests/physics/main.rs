@@ -9,6 +9,7 @@ mod common;
 mod aero_wind;
 mod analytic;
 mod bdf2;
+mod checkpoint;
 mod contact;
 mod contact_specs;
 mod control;

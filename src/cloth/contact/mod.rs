@@ -163,6 +163,11 @@ impl Contact {
         self.counts
     }
 
+    /// Put back the counts of a checkpoint's last step.
+    pub fn set_counts(&mut self, counts: ContactCounts) {
+        self.counts = counts;
+    }
+
     /// Repulsion energy at the current positions over the pairs found at
     /// the last step, J (0 without self-collision).
     pub fn repulsion_energy(&self, state: &State) -> f64 {

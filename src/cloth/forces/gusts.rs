@@ -29,6 +29,16 @@ impl GustWalk {
         }
     }
 
+    /// How far the generator has gone, in 32-bit words drawn.
+    pub fn position(&self) -> u128 {
+        self.rng.get_word_pos()
+    }
+
+    /// Go back to a [`Self::position`] of the same seed's stream.
+    pub fn set_position(&mut self, words: u128) {
+        self.rng.set_word_pos(words);
+    }
+
     /// Advance `u` if step `step` is a move of the walk; true if it moved.
     pub fn before_step(&mut self, step: u64, u: &mut Vector3<f64>) -> bool {
         if step == 0 || !step.is_multiple_of(self.params.every_steps) {

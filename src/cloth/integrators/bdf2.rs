@@ -74,7 +74,8 @@
 //! The solve runs on one thread, particles in flat order; results do not
 //! depend on the thread count.
 
-use super::Integrator;
+use super::{Integrator, Resume};
+use crate::cloth::checkpoint::{CheckpointError, Reader, Writer};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::linsolve::{LinearisedStep, Shifts, V3};
 use crate::cloth::spec::Method;
@@ -115,6 +116,23 @@ impl Integrator for Bdf2 {
     fn reset(&mut self) {
         self.step.reset();
         self.prev_h = None;
+    }
+
+    fn save_history(&self, w: &mut Writer) {
+        self.step.save_history(w);
+        w.bool(self.prev_h.is_some());
+        w.f64(self.prev_h.unwrap_or(0.0));
+        w.vec3s(&self.prev_x);
+        w.vec3s(&self.prev_v);
+    }
+
+    fn load_history(&mut self, r: &mut Reader, _at: &Resume<'_>) -> Result<(), CheckpointError> {
+        self.step.load_history(r)?;
+        let some = r.bool("BDF2: a last step")?;
+        let h = r.f64("BDF2: the last step's h")?;
+        self.prev_h = some.then_some(h);
+        r.vec3s_into(&mut self.prev_x, "BDF2: the positions one step back")?;
+        r.vec3s_into(&mut self.prev_v, "BDF2: the velocities one step back")
     }
 
     fn solver_iterations(&self) -> u32 {

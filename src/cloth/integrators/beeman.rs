@@ -34,7 +34,8 @@
 
 use rayon::prelude::*;
 
-use super::{Integrator, zip2_mut};
+use super::{Integrator, Resume, zip2_mut};
+use crate::cloth::checkpoint::{CheckpointError, Reader, Writer};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::spec::Method;
 use crate::cloth::state::{Field3, State, split_row, split_row_mut};
@@ -86,10 +87,15 @@ impl Beeman {
             }
         });
         forces.accelerations(&self.x_next, &self.v_pred, &mut self.a_prev);
-        let blocks = s.x.ny().div_ceil(forces.split.rows);
-        self.rows.resize(blocks * 2 * s.x.row_len(), 0.0);
+        self.size_rows(s, forces);
         self.predict(s, forces, dt);
         self.started = true;
+    }
+
+    /// The per-block row buffers for `pass`.
+    fn size_rows(&mut self, s: &State, forces: &ForceModel) {
+        let blocks = s.x.ny().div_ceil(forces.split.rows);
+        self.rows.resize(blocks * 2 * s.x.row_len(), 0.0);
     }
 
     /// The prediction of the coming step from the state and `a`, `a_prev`.
@@ -292,6 +298,25 @@ impl Integrator for Beeman {
 
     fn reset(&mut self) {
         self.started = false;
+    }
+
+    /// `a(t)` and `a(t - dt)`; the prediction of the coming step is a
+    /// function of them and the state, made again on loading.
+    fn save_history(&self, w: &mut Writer) {
+        w.bool(self.started);
+        w.f64s(self.a.flat());
+        w.f64s(self.a_prev.flat());
+    }
+
+    fn load_history(&mut self, r: &mut Reader, at: &Resume<'_>) -> Result<(), CheckpointError> {
+        self.started = r.bool("Beeman: started")?;
+        r.f64s_into(self.a.flat_mut(), "Beeman: a(t)")?;
+        r.f64s_into(self.a_prev.flat_mut(), "Beeman: a(t - dt)")?;
+        if self.started {
+            self.size_rows(at.state, at.forces);
+            self.predict(at.state, at.forces, at.dt);
+        }
+        Ok(())
     }
 
     /// Contact moved the particles `touched` after the step. Their

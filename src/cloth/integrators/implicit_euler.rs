@@ -34,7 +34,8 @@
 //! not the step, is what large steps cut); the force evaluation is the
 //! shared parallel one. Results do not depend on the thread count.
 
-use super::Integrator;
+use super::{Integrator, Resume};
+use crate::cloth::checkpoint::{CheckpointError, Reader, Writer};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::linsolve::LinearisedStep;
 use crate::cloth::spec::Method;
@@ -61,6 +62,14 @@ impl Integrator for ImplicitEuler {
 
     fn reset(&mut self) {
         self.step.reset();
+    }
+
+    fn save_history(&self, w: &mut Writer) {
+        self.step.save_history(w);
+    }
+
+    fn load_history(&mut self, r: &mut Reader, _at: &Resume<'_>) -> Result<(), CheckpointError> {
+        self.step.load_history(r)
     }
 
     fn solver_iterations(&self) -> u32 {

@@ -24,6 +24,7 @@ pub mod verlet;
 
 use rayon::prelude::*;
 
+use super::checkpoint::{CheckpointError, Reader, Writer};
 use super::forces::ForceModel;
 use super::params::Params;
 use super::spec::Method;
@@ -65,6 +66,25 @@ pub trait Integrator: Send + std::fmt::Debug {
     /// corrected state. Default: nothing to do (the method starts each step
     /// from the state alone).
     fn after_contact(&mut self, _state: &State, _touched: &[usize], _dt: f64) {}
+    /// Write what the method carries from one step to the next (its
+    /// history, a solver's warm start) into a checkpoint. Default: nothing
+    /// (the method starts each step from the state alone).
+    fn save_history(&self, _w: &mut Writer) {}
+    /// Read back what [`Integrator::save_history`] wrote, for the state it
+    /// was written with (`at`); anything derived from it is formed again with
+    /// the arithmetic of a step, so the next step is the same to the bit.
+    fn load_history(&mut self, _r: &mut Reader, _at: &Resume<'_>) -> Result<(), CheckpointError> {
+        Ok(())
+    }
+}
+
+/// What a method loading its history may read: the state it was saved
+/// with, the force model, the step.
+#[derive(Debug)]
+pub struct Resume<'a> {
+    pub state: &'a State,
+    pub forces: &'a ForceModel,
+    pub dt: f64,
 }
 
 /// The integrator a validated spec asks for, with buffers for its grid.

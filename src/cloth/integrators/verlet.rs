@@ -12,7 +12,8 @@
 //! dampers the velocity update is Heun's trapezoid, still second order.
 //! Stable for `omega dt < 2`. One force evaluation per step.
 
-use super::{Integrator, zip2_mut};
+use super::{Integrator, Resume, zip2_mut};
+use crate::cloth::checkpoint::{CheckpointError, Reader, Writer};
 use crate::cloth::forces::ForceModel;
 use crate::cloth::spec::Method;
 use crate::cloth::state::{Field3, State};
@@ -44,6 +45,16 @@ impl Integrator for VelocityVerlet {
 
     fn reset(&mut self) {
         self.started = false;
+    }
+
+    fn save_history(&self, w: &mut Writer) {
+        w.bool(self.started);
+        w.f64s(self.a.flat());
+    }
+
+    fn load_history(&mut self, r: &mut Reader, _at: &Resume<'_>) -> Result<(), CheckpointError> {
+        self.started = r.bool("velocity Verlet: started")?;
+        r.f64s_into(self.a.flat_mut(), "velocity Verlet: a(t)")
     }
 
     fn step(
