@@ -857,13 +857,15 @@ paths:
       operationId: forkSession
       summary: A new live session from a session's state at a step
       description: |
-        Starts a new session from session `id`'s log: its spec and the
-        controls it applied before its frame at `at_step`, stepped unseen
-        to that step; its first frame is the original's there, bit for bit
-        (checked: `replay` in the view), and from then on it runs live on
-        its own. The original is untouched. 422 `invalid_value` (`field`
-        `at_step`) when the original published no frame at that step; 404
-        for a session with no log here.
+        Starts a new session from session `id`'s newest checkpoint before
+        its frame at `at_step` (or, with none, from the state it started
+        at), and the controls it applied from there up to that frame,
+        stepped unseen to that step (`fork_of.from_step` says where the
+        catch-up began); its first frame is the original's there, bit for
+        bit (checked: `replay` in the view), and from then on it runs live
+        on its own. The original is untouched. 422 `invalid_value`
+        (`field` `at_step`) when the original published no frame at that
+        step; 404 for a session with no log here.
       requestBody:
         required: true
         content:
@@ -892,6 +894,60 @@ paths:
                 $ref: '#/components/schemas/Error'
               example:
                 error: { code: invalid_value, field: at_step, message: 'session s1 published no frame at step 7; its frames are at steps 0, 33, 66, ...' }
+  /api/v1/sessions/{id}/restore:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [sessions]
+      operationId: restoreSession
+      summary: A new live session from a session's last checkpoint
+      description: |
+        Starts a new session from the newest checkpoint of session `id`
+        that reads (a damaged one gives way to the one before): for a
+        session interrupted by a crash, stopped by a `DELETE` or a
+        shutdown, or still running. Sessions write checkpoints every
+        `--checkpoint-every-steps` steps or `--checkpoint-every-seconds`
+        seconds, just after a frame, and whenever they are stopped; each
+        holds the whole simulation state (integrator history, gust
+        generator, torn springs, pins, drag handles, energy books), so the
+        new session's first frame is the state at that step, bit for bit.
+        `restore_of` in the view names the session and the step. 409
+        `no_checkpoint` when the session wrote none; 404 for a session with
+        no log here.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/RestoreRequest'
+            example: {}
+      responses:
+        '201':
+          description: The restored session.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SessionView'
+        '404':
+          description: No session with a log here.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '409':
+          description: The session has no checkpoint.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: no_checkpoint, message: 'session s3 has no checkpoint to restore: it wrote none (see --checkpoint-every-seconds and --checkpoint-every-steps)' }
+        '422':
+          description: A bad setting.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /api/v1/sessions/{id}/frame:
     parameters:
       - $ref: '#/components/parameters/SessionId'
@@ -943,7 +999,7 @@ paths:
         | `trajectory.xyz` | `chemical/x-xyz` | extended XYZ, one frame per recorded step (positions, velocities, strain energy, pinned), for OVITO or ASE; holds whole frames at any moment |
         | `series.csv` | `text/csv` | one row per recorded step: every observable (the columns of [`Observables`](#/components/schemas/Observables), vectors as `_x`, `_y`, `_z`) |
         | `summary.json` | `application/json` | written when the session ends: the spec with defaults filled in, status (`finished`, `at_rest`, `diverged`, `interrupted`), steps, times, counts, `dt_max`, `time_to_rest`, the final observables |
-        | `session.json` | `application/json` | every session: what was asked (spec, mode, speed, fps, threads; what it replays or forks) |
+        | `session.json` | `application/json` | every session: what was asked (spec, mode, speed, fps, threads; what it replays, forks or restores; `start_step` when it started from a state of its own, its `start.ckpt`) |
         | `controls.jsonl` | `application/jsonl` | every session: each control applied, one JSON line `{"step", "frame", "control"}`, as it happens |
         | `hashes.csv` | `text/csv` | every session: `step,time,state_hash` of each published frame |
 
@@ -1916,6 +1972,15 @@ components:
         speed: { type: number, exclusiveMinimum: 0, maximum: 100 }
         fps: { type: number, minimum: 1, maximum: 240 }
         threads: { type: integer, minimum: 1, maximum: 16 }
+    RestoreRequest:
+      type: object
+      description: 'The body of `POST /api/v1/sessions/{id}/restore`: `{}`, or settings other than the original''s.'
+      additionalProperties: false
+      properties:
+        mode: { $ref: '#/components/schemas/Mode' }
+        speed: { type: number, exclusiveMinimum: 0, maximum: 100 }
+        fps: { type: number, minimum: 1, maximum: 240 }
+        threads: { type: integer, minimum: 1, maximum: 16 }
     ReplayCheck:
       type: object
       description: A replay's or fork's agreement with its original, frame by frame.
@@ -2564,10 +2629,17 @@ components:
           description: The session this one replays.
         fork_of:
           type: object
-          description: The session this one was forked from, and the step.
+          description: The session this one was forked from, the step, and the step of the original's checkpoint (or start) it caught up from.
           properties:
             id: { type: string }
             at_step: { type: integer }
+            from_step: { type: integer }
+        restore_of:
+          type: object
+          description: The session whose checkpoint this one was restored from, and the checkpoint's step.
+          properties:
+            id: { type: string }
+            step: { type: integer }
         replay:
           oneOf:
             - $ref: '#/components/schemas/ReplayCheck'

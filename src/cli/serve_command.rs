@@ -8,6 +8,7 @@ use clap::Args;
 
 use crate::server::{ReplicaConfig, ServerConfig, serve as run_server};
 use crate::session::Limits;
+use crate::session::checkpoints::CheckpointPolicy;
 use crate::session::retention::Retention;
 use crate::session::study_jobs::StudyLimits;
 
@@ -111,6 +112,17 @@ pub struct ServeArgs {
     /// Seconds between the server's pings to each WebSocket client.
     #[arg(long, env = "TELAR_WS_PING_INTERVAL", default_value_t = Limits::default().ws_ping_interval.as_secs(), value_parser = clap::value_parser!(u64).range(1..=MAX_WS_SECONDS))]
     pub ws_ping_interval: u64,
+    /// A session writes a checkpoint every N steps (0: not by steps), just
+    /// after a frame.
+    #[arg(long, env = "TELAR_CHECKPOINT_EVERY_STEPS", default_value_t = CheckpointPolicy::default().every_steps)]
+    pub checkpoint_every_steps: u64,
+    /// A session writes a checkpoint every S seconds of wall time (0: not by
+    /// time), just after a frame; and always when it is stopped.
+    #[arg(long, env = "TELAR_CHECKPOINT_EVERY_SECONDS", default_value_t = CheckpointPolicy::default().every.as_secs(), value_parser = clap::value_parser!(u64).range(0..=86_400))]
+    pub checkpoint_every_seconds: u64,
+    /// Checkpoints kept per session, the newest.
+    #[arg(long, env = "TELAR_CHECKPOINTS_KEPT", default_value_t = CheckpointPolicy::default().kept, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
+    pub checkpoints_kept: usize,
 }
 
 /// The most `--ws-send-timeout` and `--ws-ping-interval` take: a day.
@@ -141,6 +153,11 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             max_connections: a.max_connections,
             ws_send_timeout: Duration::from_secs(a.ws_send_timeout),
             ws_ping_interval: Duration::from_secs(a.ws_ping_interval),
+            checkpoints: CheckpointPolicy {
+                every_steps: a.checkpoint_every_steps,
+                every: Duration::from_secs(a.checkpoint_every_seconds),
+                kept: a.checkpoints_kept,
+            },
             ..Limits::default()
         },
         study_limits: StudyLimits {

@@ -78,6 +78,9 @@ impl From<SessionError> for ApiError {
                 "limit_reached",
                 e.to_string(),
             ),
+            SessionError::NoCheckpoint(_) => {
+                ApiError::new(StatusCode::CONFLICT, "no_checkpoint", e.to_string())
+            }
             SessionError::Ended(..) => {
                 ApiError::new(StatusCode::CONFLICT, "session_ended", e.to_string())
             }

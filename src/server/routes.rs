@@ -22,7 +22,7 @@ use super::{ApiError, AppState, equilibrium_route, runs_route, studies, ws};
 use crate::session::run_log;
 use crate::session::{
     Ack, Control, CreateRequest, DragTo, ForkRequest, GridPoint, Live, Mode, ReplayRequest,
-    Session, Status, WindChange,
+    RestoreRequest, Session, Status, WindChange,
 };
 
 /// Every route: method, path, handler. The router is built from this table.
@@ -56,6 +56,11 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
         ),
         ("get", "/api/v1/sessions/{id}/frame", get(frame)),
         ("post", "/api/v1/sessions/{id}/fork", post(fork_session)),
+        (
+            "post",
+            "/api/v1/sessions/{id}/restore",
+            post(restore_session),
+        ),
         ("get", "/api/v1/sessions/{id}/files/{name}", get(file)),
         ("get", "/api/v1/sessions/{id}/stream", get(ws::stream)),
         (
@@ -134,6 +139,9 @@ pub struct SessionView {
     /// The session this one was forked from, and at which step.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fork_of: Option<Value>,
+    /// The session whose checkpoint this one was restored from, and its step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restore_of: Option<Value>,
     #[serde(flatten)]
     pub live: Live,
 }
@@ -165,7 +173,11 @@ fn view(state: &AppState, s: &Session) -> SessionView {
         fork_of: s
             .fork_of
             .as_ref()
-            .map(|(id, step)| json!({ "id": id, "at_step": step })),
+            .map(|(id, step)| json!({ "id": id, "at_step": step, "from_step": s.fork_from_step })),
+        restore_of: s
+            .restore_of
+            .as_ref()
+            .map(|(id, step)| json!({ "id": id, "step": step })),
         live: s.live(),
     }
 }
@@ -329,6 +341,17 @@ async fn fork_session(
 ) -> Result<(StatusCode, Json<SessionView>), ApiError> {
     let registry = Arc::clone(&state.registry);
     let s = blocking(move || registry.fork(&id, req)).await??;
+    Ok((StatusCode::CREATED, Json(view(&state, &s))))
+}
+
+/// A new live session from session `id`'s newest checkpoint.
+async fn restore_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(req): ApiJson<RestoreRequest>,
+) -> Result<(StatusCode, Json<SessionView>), ApiError> {
+    let registry = Arc::clone(&state.registry);
+    let s = blocking(move || registry.restore(&id, req)).await??;
     Ok((StatusCode::CREATED, Json(view(&state, &s))))
 }
 

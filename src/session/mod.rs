@@ -7,6 +7,7 @@
 //! [`Registry`] holds the sessions and the limits. Its lock is held only to
 //! look up, insert or remove, never across an await or a blocking call.
 
+pub mod checkpoints;
 mod frame;
 pub mod recovery;
 pub mod retention;
@@ -28,7 +29,7 @@ use tokio::sync::{broadcast, oneshot, watch};
 
 pub use frame::{Event, Frame, Status, hex as frame_hash};
 
-use crate::cloth::{ClothSpec, Observables, Params, SpecError};
+use crate::cloth::{ClothSpec, Observables, Params, Simulation, SpecError};
 use crate::store::{RunKind, RunRecord, Store};
 
 /// Server limits. Every one is a command-line flag and an environment
@@ -69,6 +70,8 @@ pub struct Limits {
     pub ws_send_timeout: Duration,
     /// How often the server pings each WebSocket client.
     pub ws_ping_interval: Duration,
+    /// When sessions write checkpoints, and how many they keep.
+    pub checkpoints: checkpoints::CheckpointPolicy,
 }
 
 impl Default for Limits {
@@ -88,6 +91,7 @@ impl Default for Limits {
             max_connections: 1024,
             ws_send_timeout: Duration::from_secs(10),
             ws_ping_interval: Duration::from_secs(20),
+            checkpoints: checkpoints::CheckpointPolicy::default(),
         }
     }
 }
@@ -157,6 +161,21 @@ pub struct ReplayRequest {
 pub struct ForkRequest {
     /// A step at which the original published a frame.
     pub at_step: u64,
+    /// Default: the original's.
+    #[serde(default)]
+    pub mode: Option<Mode>,
+    #[serde(default)]
+    pub speed: Option<f64>,
+    #[serde(default)]
+    pub fps: Option<f64>,
+    #[serde(default)]
+    pub threads: Option<usize>,
+}
+
+/// The body of `POST /api/v1/sessions/{id}/restore`.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RestoreRequest {
     /// Default: the original's.
     #[serde(default)]
     pub mode: Option<Mode>,
@@ -284,6 +303,23 @@ pub enum SessionError {
     /// The run store failed (the session was not started).
     #[error("the run store: {0}")]
     Store(String),
+    /// A restore found nothing to restore.
+    #[error("{0}")]
+    NoCheckpoint(String),
+}
+
+/// How a session starts, beyond its request: the state (a snapshot; none:
+/// the spec's initial state), the script it follows, where it comes from.
+#[derive(Debug, Default)]
+struct Launch {
+    replay_of: Option<String>,
+    fork_of: Option<(String, u64)>,
+    /// A fork's: the step it catches up from.
+    fork_of_from: Option<u64>,
+    restore_of: Option<(String, u64)>,
+    unpaced: bool,
+    script: worker::Script,
+    start: Option<Vec<u8>>,
 }
 
 pub(crate) struct Command {
@@ -334,6 +370,11 @@ pub struct Session {
     pub replay_of: Option<String>,
     /// The session it was forked from, and the step.
     pub fork_of: Option<(String, u64)>,
+    /// The step of the original's checkpoint (or start) a fork caught up
+    /// from.
+    pub fork_from_step: Option<u64>,
+    /// The session whose checkpoint it was restored from, and the step.
+    pub restore_of: Option<(String, u64)>,
     commands: SyncSender<Command>,
     frames: watch::Receiver<Option<Arc<Frame>>>,
     events: broadcast::Sender<Event>,
@@ -479,36 +520,58 @@ impl Registry {
     /// Validate a request against the spec rules and the limits, then
     /// start its worker.
     pub fn create(&self, req: CreateRequest) -> Result<Arc<Session>, SessionError> {
-        self.launch(req, None, None, false, worker::Script::default())
+        self.launch(req, Launch::default())
     }
 
-    /// Read the log of session `id` (live or ended, on this server's data
-    /// directory).
-    fn original(&self, id: &str, field: &str) -> Result<run_log::Log, SessionError> {
+    /// Session `id`'s folder, if `id` can be one.
+    fn folder_of(&self, id: &str, field: &str) -> Result<PathBuf, SessionError> {
         let safe = !id.is_empty()
             && id
                 .bytes()
                 .all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'-' || b == b'_')
             && !id.starts_with('.');
-        let invalid = |message: String| SessionError::Invalid {
-            field: field.into(),
-            message,
-        };
         if !safe {
-            return Err(invalid(format!("{id:?} is not a session id")));
+            return Err(SessionError::Invalid {
+                field: field.into(),
+                message: format!("{id:?} is not a session id"),
+            });
         }
-        let dir = self.data_dir.join("sessions").join(id);
+        Ok(self.data_dir.join("sessions").join(id))
+    }
+
+    /// Read the log of session `id` (live or ended, on this server's data
+    /// directory).
+    fn original(&self, id: &str, field: &str) -> Result<run_log::Log, SessionError> {
+        let dir = self.folder_of(id, field)?;
         if !dir.join(run_log::REQUEST).exists() {
             return Err(SessionError::NotFound(format!(
                 "no session {id} with a log on this server"
             )));
         }
-        run_log::read(&dir).map_err(|e| invalid(format!("the log of {id} cannot be read: {e}")))
+        run_log::read(&dir).map_err(|e| SessionError::Invalid {
+            field: field.into(),
+            message: format!("the log of {id} cannot be read: {e}"),
+        })
     }
 
-    /// Replay session `req.replay`: its spec again, its controls at their
-    /// steps and frames, each frame's state hash compared with the
-    /// original's; it ends with the original's last frame.
+    /// The state session `id` started from, if not its spec's initial one
+    /// (its `start.ckpt`).
+    fn start_of(&self, id: &str, spec: &ClothSpec) -> Result<Option<Vec<u8>>, SessionError> {
+        let Some(path) = checkpoints::start_of(&self.folder_of(id, "id")?) else {
+            return Ok(None);
+        };
+        checkpoints::load(&path, spec)
+            .map(|(_, body)| Some(body))
+            .map_err(|e| SessionError::Invalid {
+                field: "id".into(),
+                message: format!("session {id} started from a checkpoint that cannot be read: {e}"),
+            })
+    }
+
+    /// Replay session `req.replay`: its spec again (or the state it started
+    /// from), its controls at their steps and frames, each frame's state
+    /// hash compared with the original's; it ends with the original's last
+    /// frame.
     pub fn replay(&self, req: ReplayRequest) -> Result<Arc<Session>, SessionError> {
         let log = self.original(&req.replay, "replay")?;
         let o = log.request;
@@ -523,6 +586,7 @@ impl Registry {
             }
             _ => o.unpaced,
         };
+        let start = self.start_of(&req.replay, &o.spec)?;
         let create = CreateRequest {
             spec: o.spec,
             mode: o.mode,
@@ -537,12 +601,20 @@ impl Registry {
             catch_up: None,
             ends: true,
         };
-        self.launch(create, Some(req.replay), None, unpaced, script)
+        let launch = Launch {
+            replay_of: Some(req.replay),
+            unpaced,
+            script,
+            start,
+            ..Launch::default()
+        };
+        self.launch(create, launch)
     }
 
-    /// Fork session `id` at step `req.at_step`: the original's spec and its
-    /// controls up to that frame, stepped unseen, then a live session of
-    /// its own whose first frame is the original's at that step.
+    /// Fork session `id` at step `req.at_step`: from the original's newest
+    /// checkpoint before that frame (or the state it started from), its
+    /// controls from there up to that frame, stepped unseen, then a live
+    /// session of its own whose first frame is the original's at that step.
     pub fn fork(&self, id: &str, req: ForkRequest) -> Result<Arc<Session>, SessionError> {
         let log = self.original(id, "id")?;
         let Some(k) = log.frames.iter().position(|f| f.step == req.at_step) else {
@@ -564,6 +636,25 @@ impl Registry {
             });
         };
         let o = log.request;
+        // The newest checkpoint that the frame comes after (or is just at);
+        // a damaged one gives way to the one before.
+        let folder = self.folder_of(id, "id")?;
+        let frame = k as u64 + 1;
+        let found = checkpoints::list(&folder)
+            .into_iter()
+            .rev()
+            .filter(|c| c.header.frames < frame || (c.header.frames == frame && c.header.at_frame))
+            .find_map(|c| match checkpoints::load(&c.path, &o.spec) {
+                Ok(loaded) => Some(loaded),
+                Err(e) => {
+                    tracing::warn!("a fork passes over a checkpoint: {e}");
+                    None
+                }
+            });
+        let (skip, start, from) = match found {
+            Some((h, body)) => (h.controls as usize, Some(body), h.step),
+            None => (0, self.start_of(id, &o.spec)?, o.start_step.unwrap_or(0)),
+        };
         let create = CreateRequest {
             spec: o.spec,
             mode: req.mode.unwrap_or(o.mode),
@@ -572,10 +663,12 @@ impl Registry {
             record: false,
             threads: req.threads.unwrap_or(o.threads),
         };
-        // The controls applied before frame k + 1 was published.
+        // The controls applied after the checkpoint and before frame k + 1
+        // was published.
         let controls = log
             .controls
             .into_iter()
+            .skip(skip)
             .filter(|c| (c.frame as usize) <= k)
             .collect();
         let script = worker::Script {
@@ -584,23 +677,62 @@ impl Registry {
             catch_up: Some(req.at_step),
             ends: false,
         };
-        self.launch(
-            create,
-            None,
-            Some((id.to_string(), req.at_step)),
-            false,
+        let launch = Launch {
+            fork_of: Some((id.to_string(), req.at_step)),
+            fork_of_from: Some(from),
             script,
-        )
+            start,
+            ..Launch::default()
+        };
+        self.launch(create, launch)
     }
 
-    fn launch(
-        &self,
-        req: CreateRequest,
-        replay_of: Option<String>,
-        fork_of: Option<(String, u64)>,
-        unpaced: bool,
-        script: worker::Script,
-    ) -> Result<Arc<Session>, SessionError> {
+    /// A new live session from session `id`'s newest checkpoint that reads
+    /// (the one its worker wrote last: periodically, or when it stopped),
+    /// for a session that was interrupted, stopped, or is still running.
+    pub fn restore(&self, id: &str, req: RestoreRequest) -> Result<Arc<Session>, SessionError> {
+        let log = self.original(id, "id")?;
+        let o = log.request;
+        let folder = self.folder_of(id, "id")?;
+        let mut errors = Vec::new();
+        let found = checkpoints::list(&folder).into_iter().rev().find_map(|c| {
+            match checkpoints::load(&c.path, &o.spec) {
+                Ok(loaded) => Some(loaded),
+                Err(e) => {
+                    tracing::warn!("a restore passes over a checkpoint: {e}");
+                    errors.push(e);
+                    None
+                }
+            }
+        });
+        let Some((header, body)) = found else {
+            let why = if errors.is_empty() {
+                "it wrote none (see --checkpoint-every-seconds and --checkpoint-every-steps)"
+                    .to_string()
+            } else {
+                format!("none reads: {}", errors.join("; "))
+            };
+            return Err(SessionError::NoCheckpoint(format!(
+                "session {id} has no checkpoint to restore: {why}"
+            )));
+        };
+        let create = CreateRequest {
+            spec: o.spec,
+            mode: req.mode.unwrap_or(o.mode),
+            speed: req.speed.unwrap_or(o.speed),
+            fps: req.fps.unwrap_or(o.fps),
+            record: false,
+            threads: req.threads.unwrap_or(o.threads),
+        };
+        let launch = Launch {
+            restore_of: Some((id.to_string(), header.step)),
+            start: Some(body),
+            ..Launch::default()
+        };
+        self.launch(create, launch)
+    }
+
+    fn launch(&self, req: CreateRequest, mut how: Launch) -> Result<Arc<Session>, SessionError> {
         if self.shutting_down.load(Ordering::Acquire) {
             return Err(SessionError::ShuttingDown);
         }
@@ -640,6 +772,12 @@ impl Registry {
                 ),
             ));
         }
+        let from_state = how.start.is_some() || how.script.catch_up.is_some();
+        let sim = match how.start.take() {
+            None => Simulation::new(params, req.threads),
+            Some(body) => Simulation::restore(params, req.threads, &body)
+                .map_err(|e| invalid("id", format!("its checkpoint does not fit its spec: {e}")))?,
+        };
         let id = self
             .store
             .fresh_id(
@@ -686,19 +824,24 @@ impl Registry {
             speed: req.speed,
             fps: req.fps,
             threads: req.threads,
-            unpaced,
-            replay_of,
-            fork_of,
+            unpaced: how.unpaced,
+            replay_of: how.replay_of,
+            fork_of: how.fork_of,
+            fork_from_step: how.fork_of_from,
+            restore_of: how.restore_of,
+            start_step: None,
         };
-        let session = worker::start(
-            id.clone(),
+        let session = worker::start(worker::Start {
+            id: id.clone(),
             req,
-            params,
+            sim,
+            from_state,
             folder,
-            Arc::clone(&self.store),
+            store: Arc::clone(&self.store),
             logged,
-            script,
-        );
+            script: how.script,
+            checkpoints: self.limits.checkpoints,
+        });
         lock(&self.sessions).insert(id, Arc::clone(&session));
         self.counters
             .sessions_created

@@ -9,7 +9,7 @@ use std::fs::OpenOptions;
 use std::io;
 use std::path::Path;
 
-use super::run_log;
+use super::{checkpoints, run_log};
 use crate::batch::run::files_in;
 use crate::store::{RunEnd, RunKind, Store, StoreError};
 
@@ -32,6 +32,16 @@ pub fn recover(store: &Store, data_dir: &Path, replica: &str) -> Result<Vec<Stri
         if let Err(e) = repair(&dir) {
             tracing::error!(%id, "cannot repair the folder of an interrupted session: {e}");
         }
+        let last = checkpoints::list(&dir).pop();
+        let stopped = run.error.clone().unwrap_or_default();
+        let why = match last {
+            Some(c) => format!(
+                "{stopped}; its last checkpoint is at step {} (t = {} s), which \
+                 POST /api/v1/sessions/{id}/restore goes on from",
+                c.header.step, c.header.time
+            ),
+            None => format!("{stopped}, before its first checkpoint"),
+        };
         store.finish(
             id,
             &RunEnd {
@@ -39,7 +49,7 @@ pub fn recover(store: &Store, data_dir: &Path, replica: &str) -> Result<Vec<Stri
                 ended: ended.clone(),
                 observables: None,
                 files: files_in(&dir),
-                error: run.error.clone(),
+                error: Some(why),
             },
         )?;
     }
@@ -58,6 +68,14 @@ pub fn repair(dir: &Path) -> io::Result<()> {
     let path = dir.join("trajectory.xyz");
     if let Ok(bytes) = std::fs::read(&path) {
         cut(&path, whole_frames(&bytes), bytes.len())?;
+    }
+    // A checkpoint being written when the process died: its temporary file.
+    if let Ok(entries) = std::fs::read_dir(dir.join(checkpoints::DIR)) {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().contains(".tmp-") {
+                std::fs::remove_file(e.path())?;
+            }
+        }
     }
     Ok(())
 }

@@ -1,8 +1,10 @@
 //! A session's log, written in its folder as it runs, enough to replay it
 //! to the bit or fork it at any step:
 //!
-//! - `session.json`: what was asked (spec, mode, speed, fps, threads), and
-//!   the session it replays or forks, if any;
+//! - `session.json`: what was asked (spec, mode, speed, fps, threads), the
+//!   session it replays, forks or restores, if any, and the step it started
+//!   at when that was not the spec's initial state (`start.ckpt`, see
+//!   `checkpoints`);
 //! - `controls.jsonl`: each control applied, one JSON line each, with the
 //!   step before which it took effect and the frames published by then;
 //! - `hashes.csv`: `step,time,state_hash` of every published frame (the
@@ -43,6 +45,17 @@ pub struct LoggedRequest {
     /// The session this one was forked from, and at which step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fork_of: Option<(String, u64)>,
+    /// A fork's starting point: the step of the original's checkpoint (or
+    /// start) that it caught up from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fork_from_step: Option<u64>,
+    /// The session whose checkpoint this one was restored from, and its step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restore_of: Option<(String, u64)>,
+    /// The step this session started at from its `start.ckpt` (none: from
+    /// its spec's initial state).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_step: Option<u64>,
 }
 
 /// One line of `controls.jsonl`.
@@ -181,6 +194,9 @@ mod tests {
             unpaced: false,
             replay_of: None,
             fork_of: None,
+            fork_from_step: None,
+            restore_of: None,
+            start_step: None,
         };
         let mut w = LogWriter::create(dir.path(), &request).expect("create");
         w.frame(0, 0.0, 0xdead_beef).expect("frame");

@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use tokio::sync::{broadcast, watch};
 
+use super::checkpoints::{self, CheckpointPolicy, Checkpointer};
 use super::run_log::{LogWriter, LoggedControl, LoggedFrame, LoggedRequest};
 use super::{
     Ack, Command, Control, CreateRequest, DragTo, Event, Frame, GridPoint, Live, Mode, ReplayCheck,
@@ -39,39 +40,59 @@ pub(super) struct Script {
     pub ends: bool,
 }
 
-pub(super) fn start(
-    id: String,
-    req: CreateRequest,
-    params: Params,
-    folder: PathBuf,
-    store: Arc<Store>,
-    logged: LoggedRequest,
-    script: Script,
-) -> Arc<Session> {
+/// What a worker starts with.
+pub(super) struct Start {
+    pub id: String,
+    pub req: CreateRequest,
+    /// At its first state: the spec's initial one, or a checkpoint's.
+    pub sim: Simulation,
+    /// Whether that is not the spec's initial state (then, or after a
+    /// fork's catch-up, it is written as `start.ckpt`).
+    pub from_state: bool,
+    pub folder: PathBuf,
+    pub store: Arc<Store>,
+    pub logged: LoggedRequest,
+    pub script: Script,
+    pub checkpoints: CheckpointPolicy,
+}
+
+pub(super) fn start(start: Start) -> Arc<Session> {
+    let Start {
+        id,
+        req,
+        sim,
+        from_state,
+        folder,
+        store,
+        logged,
+        script,
+        checkpoints,
+    } = start;
+    let params = sim.params().clone();
     let recording = req.record.then(|| folder.clone());
     let (tx, rx) = sync_channel(COMMAND_QUEUE);
     let (frame_tx, frame_rx) = watch::channel(None);
     let (event_tx, _) = broadcast::channel(EVENT_QUEUE);
-    let pinned: Vec<usize> = params.pins.clone();
+    let pinned: Vec<usize> = (0..sim.mesh().particles())
+        .filter(|&p| sim.pinned()[p])
+        .collect();
     let live = Arc::new(Mutex::new(Live {
         status: Status::Running,
-        step: 0,
-        time: 0.0,
+        step: sim.step_index(),
+        time: sim.time(),
         realtime_factor: 0.0,
         steps_per_second: 0.0,
         latest: None,
         reason: None,
         pinned,
-        triangles: Vec::new(),
-        broken_springs: 0,
+        triangles: sim.triangles().to_vec(),
+        broken_springs: sim.broken_springs(),
         replay: (!script.expected.is_empty()).then(|| ReplayCheck {
             expected: script.expected.len(),
             ..ReplayCheck::default()
         }),
     }));
     let stop = Arc::new(AtomicBool::new(false));
-    let mesh = crate::cloth::mesh::Mesh::new(&params);
-    lock(&live).triangles.clone_from(&mesh.triangles);
     let session = Arc::new(Session {
         id: id.clone(),
         spec: req.spec.clone(),
@@ -84,6 +105,8 @@ pub(super) fn start(
         folder: folder.clone(),
         replay_of: logged.replay_of.clone(),
         fork_of: logged.fork_of.clone(),
+        fork_from_step: logged.fork_from_step,
+        restore_of: logged.restore_of.clone(),
         commands: tx,
         frames: frame_rx,
         events: event_tx.clone(),
@@ -95,12 +118,17 @@ pub(super) fn start(
         retiring: AtomicBool::new(false),
     });
     let rest = RestDetector::new(params.rest, params.particles());
+    let checkpointer = Checkpointer::new(&folder, checkpoints, &req.spec, sim.step_index());
     let worker = Worker {
         id: id.clone(),
         spec: req.spec,
-        params: params.clone(),
-        sim: Simulation::new(params, req.threads),
-        observer: Observer::new(&mesh),
+        params,
+        observer: Observer::new(sim.mesh()),
+        topology: sim.topology_generation(),
+        sim,
+        from_state,
+        checkpointer,
+        controls: 0,
         threads: req.threads,
         mode: req.mode,
         speed: req.speed,
@@ -115,7 +143,6 @@ pub(super) fn start(
         status: Status::Running,
         seq: 0,
         rest,
-        topology: 0,
         slicer: Slicer::default(),
         resets: 0,
         store,
@@ -179,6 +206,11 @@ struct Worker {
     script: Script,
     /// A realtime recording's next step to record at.
     record_next: u64,
+    /// Started from a state other than the spec's initial one.
+    from_state: bool,
+    checkpointer: Checkpointer,
+    /// Controls applied and logged so far.
+    controls: u64,
 }
 
 /// How a frame's or chunk's steps went.
@@ -196,14 +228,6 @@ impl Worker {
         let span = tracing::info_span!("session", id = %self.id);
         let _enter = span.enter();
         self.unpaced = self.logged.unpaced;
-        match LogWriter::create(&self.folder, &self.logged) {
-            Ok(w) => self.log = Some(w),
-            Err(e) => {
-                let why = format!("cannot write its log in {}: {e}", self.folder.display());
-                self.end(Status::Stopped, Some(why));
-                return;
-            }
-        }
         if let Some(dir) = self.recording.clone() {
             match Recorder::create(&dir, &self.sim) {
                 Ok(r) => self.recorder = Some(r),
@@ -214,10 +238,15 @@ impl Worker {
             }
         }
         if let Some(target) = self.script.catch_up {
+            // Unlogged: the log begins where the session does.
             if !self.catch_up(target) {
                 return;
             }
             self.script.catch_up = None;
+            self.from_state = true;
+        }
+        if !self.begin_log() {
+            return;
         }
         self.publish();
         let frame_wall = Duration::from_secs_f64(1.0 / self.fps);
@@ -283,6 +312,9 @@ impl Worker {
                 self.end(Status::Diverged, Some(e.to_string()));
                 return;
             }
+            if self.checkpointer.due(self.sim.step_index()) {
+                self.checkpoint(true);
+            }
             // Rates over a window of about a second.
             let now = Instant::now();
             let wall = now.duration_since(window.0).as_secs_f64();
@@ -316,6 +348,50 @@ impl Worker {
                     }
                 }
             }
+        }
+    }
+
+    /// Start the log: `session.json` (with the step it starts at, if from
+    /// a state, which goes to `start.ckpt`), the control and frame files.
+    /// False if it cannot be written (the worker has ended).
+    fn begin_log(&mut self) -> bool {
+        if self.from_state {
+            self.logged.start_step = Some(self.sim.step_index());
+        }
+        let written = LogWriter::create(&self.folder, &self.logged).and_then(|w| {
+            if self.from_state {
+                checkpoints::write_start(&self.folder, &self.sim, &self.spec)?;
+            }
+            Ok(w)
+        });
+        match written {
+            Ok(w) => {
+                self.log = Some(w);
+                true
+            }
+            Err(e) => {
+                let why = format!("cannot write its log in {}: {e}", self.folder.display());
+                self.end(Status::Stopped, Some(why));
+                false
+            }
+        }
+    }
+
+    /// Write a checkpoint now (`at_frame`: just after a frame).
+    fn checkpoint(&mut self, at_frame: bool) {
+        let t0 = Instant::now();
+        match self
+            .checkpointer
+            .write(&self.sim, self.seq, self.controls, at_frame)
+        {
+            Ok((path, bytes)) => tracing::debug!(
+                step = self.sim.step_index(),
+                bytes,
+                ms = t0.elapsed().as_secs_f64() * 1e3,
+                path = %path.display(),
+                "checkpoint written"
+            ),
+            Err(e) => tracing::error!("cannot write a checkpoint: {e}"),
         }
     }
 
@@ -488,6 +564,10 @@ impl Worker {
 
     /// End the worker: final status, and the recording closed whole.
     fn end(&mut self, status: Status, reason: Option<String>) {
+        // Stopped (a delete, a shutdown): keep where it was, to restore.
+        if status == Status::Stopped && self.log.is_some() {
+            self.checkpoint(false);
+        }
         if let Some(r) = self.recorder.take() {
             let run_status = match status {
                 Status::Finished => {
@@ -582,10 +662,11 @@ impl Worker {
             op: entry.control.name().to_string(),
             step: entry.step,
         });
-        if let Some(log) = &mut self.log
-            && let Err(e) = log.control(&entry)
-        {
-            tracing::error!("cannot write the control log: {e}");
+        if let Some(log) = &mut self.log {
+            match log.control(&entry) {
+                Ok(()) => self.controls += 1,
+                Err(e) => tracing::error!("cannot write the control log: {e}"),
+            }
         }
         Ok(())
     }

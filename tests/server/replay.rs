@@ -4,8 +4,12 @@
 //! and on 2 threads gives every frame's state hash again, by the server's
 //! own check and by the two `hashes.csv` files compared line by line. A
 //! log tampered with shows as mismatches. A fork at a frame's step starts
-//! from that frame's exact state; a different control from there gives a
-//! different run, and the original's files are unchanged.
+//! from that frame's exact state, caught up from the original's newest
+//! checkpoint before it; a different control from there gives a different
+//! run, the original's files are unchanged, and the fork replays to the bit
+//! from the state it started at. A session killed mid-run is restored from
+//! its last checkpoint: the restored session's first frame is the
+//! original's frame at that step, to the bit.
 
 use std::time::Duration;
 
@@ -114,9 +118,17 @@ struct Driven {
     id: String,
 }
 
+/// Checkpoints every 300 steps (about 0.3 s of a realtime session).
+const CHECKPOINTS: [&str; 4] = [
+    "--checkpoint-every-steps",
+    "300",
+    "--checkpoints-kept",
+    "20",
+];
+
 async fn driven() -> Driven {
     let data = tempfile::tempdir().expect("tempdir");
-    let (child, base) = common::spawn_server_with(data.path(), &[]);
+    let (child, base) = common::spawn_server_with(data.path(), &CHECKPOINTS);
     let client = reqwest::Client::new();
     let id = drive(&client, &base).await;
     let sessions = format!("{base}/api/v1/sessions");
@@ -243,6 +255,11 @@ async fn a_fork_starts_from_the_frame_and_goes_its_own_way() {
     .await;
     assert_eq!(status, 201, "{v}");
     assert_eq!(v["fork_of"]["id"], id.as_str(), "{v}");
+    let from = v["fork_of"]["from_step"].as_u64().expect("from_step");
+    assert!(
+        from > 0 && from <= at_step && at_step - from < 1000,
+        "caught up from a checkpoint shortly before step {at_step}: {v}"
+    );
     let fork = v["id"].as_str().expect("id").to_string();
     let first = wait(&client, &format!("{sessions}/{fork}"), |v| {
         v["replay"]["checked"] == 1
@@ -287,4 +304,124 @@ async fn a_fork_starts_from_the_frame_and_goes_its_own_way() {
     let after =
         std::fs::read(data.path().join("sessions").join(&id).join("hashes.csv")).expect("read");
     assert_eq!(before, after, "the original is untouched");
+
+    // The fork replays from the state it started at, frame for frame.
+    let (status, v) = send(
+        client
+            .post(&sessions)
+            .json(&json!({ "replay": fork, "mode": "batch" })),
+    )
+    .await;
+    assert_eq!(status, 201, "{v}");
+    let replay = v["id"].as_str().expect("id").to_string();
+    let done = wait(&client, &format!("{sessions}/{replay}"), |v| {
+        v["status"] == "finished"
+    })
+    .await;
+    assert_eq!(done["replay"]["checked"], forked.len(), "{done}");
+    assert_eq!(done["replay"]["mismatched"], 0, "{done}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_killed_session_is_restored_from_its_last_checkpoint_to_the_bit() {
+    let data = tempfile::tempdir().expect("tempdir");
+    let (child, base) = common::spawn_server_with(data.path(), &CHECKPOINTS);
+    let mut child = common::Guard(child);
+    let client = reqwest::Client::new();
+    let sessions = format!("{base}/api/v1/sessions");
+    let (status, v) = send(
+        client
+            .post(&sessions)
+            .json(&json!({ "spec": spec(), "fps": 30 })),
+    )
+    .await;
+    assert_eq!(status, 201, "{v}");
+    let id = v["id"].as_str().expect("id").to_string();
+    tokio::time::sleep(Duration::from_millis(400)).await;
+    let (status, _) = send(
+        client
+            .post(format!("{sessions}/{id}/drag"))
+            .json(&json!({ "i": 32, "j": 63, "target": [0.6, -0.5, 0.4] })),
+    )
+    .await;
+    assert_eq!(status, 200);
+    // A batch session that ends before its first checkpoint.
+    let mut short = spec();
+    short["run"]["duration"] = json!(0.05);
+    let (status, v) = send(
+        client
+            .post(&sessions)
+            .json(&json!({ "spec": short, "mode": "batch" })),
+    )
+    .await;
+    assert_eq!(status, 201, "{v}");
+    let finished = v["id"].as_str().expect("id").to_string();
+    wait(&client, &format!("{sessions}/{finished}"), |v| {
+        v["status"] == "finished"
+    })
+    .await;
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    child.0.kill().expect("SIGKILL");
+    child.0.wait().expect("wait");
+
+    let (child, base) = common::spawn_server_with(data.path(), &CHECKPOINTS);
+    let _child = common::Guard(child);
+    let sessions = format!("{base}/api/v1/sessions");
+    let (status, run) = send(client.get(format!("{base}/api/v1/runs/{id}"))).await;
+    assert_eq!(status, 200, "{run}");
+    assert_eq!(run["status"], "interrupted", "{run}");
+    let why = run["error"].as_str().expect("error");
+    assert!(why.contains("last checkpoint is at step"), "{why}");
+
+    let (status, v) = send(
+        client
+            .post(format!("{sessions}/{id}/restore"))
+            .json(&json!({})),
+    )
+    .await;
+    assert_eq!(status, 201, "{v}");
+    let step = v["restore_of"]["step"].as_u64().expect("step");
+    assert_eq!(v["restore_of"]["id"], id.as_str(), "{v}");
+    assert!(why.contains(&format!("step {step} ")), "{why} / {v}");
+    assert!(step >= 1000, "a checkpoint well into the run: {v}");
+    let restored = v["id"].as_str().expect("id").to_string();
+    assert_ne!(restored, id);
+    wait(&client, &format!("{sessions}/{restored}"), |v| {
+        v["step"].as_u64().is_some_and(|s| s > step)
+    })
+    .await;
+    send(client.delete(format!("{sessions}/{restored}"))).await;
+    let original =
+        frames(&text(&client, format!("{base}/api/v1/runs/{id}/files/hashes.csv")).await);
+    let again = frames(
+        &text(
+            &client,
+            format!("{base}/api/v1/runs/{restored}/files/hashes.csv"),
+        )
+        .await,
+    );
+    let at = original
+        .iter()
+        .find(|(s, _)| *s == step)
+        .expect("the checkpoint is at one of the original's frames");
+    assert_eq!(
+        &again[0], at,
+        "the restored first frame is the original's, bit for bit"
+    );
+
+    let (status, v) = send(
+        client
+            .post(format!("{sessions}/{finished}/restore"))
+            .json(&json!({})),
+    )
+    .await;
+    assert_eq!(status, 409, "{v}");
+    assert_eq!(v["error"]["code"], "no_checkpoint", "{v}");
+    let (status, v) = send(
+        client
+            .post(format!("{sessions}/nosuch/restore"))
+            .json(&json!({})),
+    )
+    .await;
+    assert_eq!(status, 404, "{v}");
 }
