@@ -148,6 +148,14 @@ fn a_checkpoint_of_another_spec_or_cut_short_is_refused_with_the_reason() {
     let mut s = sim(&spec, 1);
     s.advance(5).expect("steps");
     let snapshot = s.snapshot();
+    // docs/speed.md: Beeman's checkpoint is 96 bytes a particle (x, v and
+    // two accelerations), and little else.
+    let particles = 80 * 60;
+    assert!(
+        (96 * particles..96 * particles + 1024).contains(&snapshot.len()),
+        "{} bytes for {particles} particles",
+        snapshot.len()
+    );
     let params = Params::from_spec(&spec).expect("valid");
 
     let mut other = spec.clone();
