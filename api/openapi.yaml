@@ -3288,7 +3288,9 @@ components:
             `running` until it ends (`paused` for a session paused now, as its
             replica sees it); then a session's `finished`, `diverged`
             or `stopped`, a study's `done`, `failed` or `cancelled`, or
-            `interrupted` when its server stopped (a crash) before it ended.
+            `interrupted` when its server stopped (a crash) before it ended
+            (a study is then resumed by the next start of its replica, under
+            its own id: `running` again, its finished runs kept).
         created: { type: string, description: RFC 3339, UTC. }
         ended: { type: string, description: RFC 3339, UTC. }
         replica: { type: string, description: The replica that ran it; empty for a lone server. }

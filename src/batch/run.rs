@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::cloth::{ClothSpec, Observables, Observer, Params, RestDetector, SimError, Simulation};
 use crate::io::atomic::write_atomic;
@@ -15,7 +15,7 @@ use crate::io::csv::CsvWriter;
 use crate::io::xyz::XyzWriter;
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RunStatus {
     /// Ran its whole duration.

@@ -151,7 +151,12 @@ pub fn study(args: StudyArgs) -> ExitCode {
             }
             bar.finish_and_clear();
         });
-        let out = study::execute(&source, &plan, &dir, threads, &progress, &command, &|_| {});
+        let how = study::Execution {
+            threads,
+            command: &command,
+            earlier: &[],
+        };
+        let out = study::execute(&source, &plan, &dir, how, &progress, &|_| {});
         finished.store(true, Ordering::Relaxed);
         out
     });

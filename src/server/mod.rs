@@ -198,6 +198,10 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let (state, shutdown_tx) = AppState::new(&config)?;
     let replica = config.replica.name.clone().unwrap_or_default();
     let interrupted = crate::session::recovery::recover(&state.store, &config.data_dir, &replica)?;
+    let resumed = state.studies.resume(&interrupted);
+    if !resumed.is_empty() {
+        tracing::info!(studies = ?resumed, "resumed studies an earlier server left interrupted");
+    }
     let pruned = crate::session::retention::prune(
         &state.store,
         &config.data_dir,

@@ -24,7 +24,8 @@ use serde_json::json;
 use crate::cloth::SpecError;
 use crate::io::timestamp;
 use crate::store::{RunEnd, RunKind, RunRecord, Store};
-use crate::study::{self, BUILTINS, Outcome, Plan, Progress, Scale, Source, StudySpec};
+use crate::study::runs_file::{self, RunsFile};
+use crate::study::{self, BUILTINS, Outcome, Plan, Progress, RunResult, Scale, Source, StudySpec};
 
 /// How long a cancel waits for a study's thread to end.
 pub const CANCEL_WAIT: Duration = Duration::from_secs(10);
@@ -100,19 +101,24 @@ impl std::fmt::Display for StudyError {
 impl std::error::Error for StudyError {}
 
 /// The body of `POST /api/v1/studies`: a built-in by name, or a spec.
-#[derive(Debug, Deserialize)]
+/// Kept in the study's folder as `request.json`, to resume it after a
+/// crash.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CreateStudy {
     /// One of the built-in studies.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub builtin: Option<String>,
     /// The built-in's shortened version. Default false.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quick: Option<bool>,
     /// A study spec (as `telar study FILE` reads).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spec: Option<StudySpec>,
 }
+
+/// A study's request, in its folder.
+pub const REQUEST: &str = "request.json";
 
 /// Where a study is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -315,6 +321,7 @@ impl StudyRegistry {
 
     /// Check a request in full (name, spec, limits), then start the study.
     pub fn create(&self, req: CreateStudy) -> Result<Arc<Study>, StudyError> {
+        let asked = serde_json::to_vec_pretty(&req).unwrap_or_default();
         let (source, plan, command) = check(req, self.max_runs, self.max_particles)?;
         if self.shutting_down.load(Ordering::Acquire) {
             return Err(StudyError::ShuttingDown);
@@ -356,20 +363,6 @@ impl StudyRegistry {
                 }
             }
         };
-        let progress = Progress::default();
-        progress.runs_total.store(plan.runs(), Ordering::Relaxed);
-        let study = Arc::new(Study {
-            id: id.clone(),
-            name: plan.spec.name.clone(),
-            title: plan.spec.title.clone(),
-            created: timestamp::now(),
-            threads: self.threads,
-            dir: dir.clone(),
-            progress,
-            end: Mutex::new(End::Running),
-            worker: Mutex::new(None),
-            store: Arc::clone(&self.store),
-        });
         self.store
             .insert(&RunRecord::started(
                 &id,
@@ -381,6 +374,13 @@ impl StudyRegistry {
                 Some(format!("studies/{id}")),
             ))
             .map_err(|e| StudyError::Store(e.to_string()))?;
+        // What was asked, to resume it after a crash.
+        let kept = std::fs::create_dir_all(&dir)
+            .and_then(|()| crate::io::atomic::write_atomic(&dir.join(REQUEST), &asked));
+        if let Err(e) = kept {
+            tracing::error!(%id, "cannot keep the study's request (it cannot be resumed): {e}");
+        }
+        let study = self.study(&id, &plan, timestamp::now());
         let dropped = {
             let mut studies = lock(&self.studies);
             let dropped = to_drop
@@ -393,17 +393,91 @@ impl StudyRegistry {
             tracing::info!(id = %old.id, "dropping the oldest ended study");
             self.forget(&old);
         }
-        let worker = Arc::clone(&study);
+        self.spawn(&study, source, plan, command, Vec::new());
+        tracing::info!(id = %study.id, name = %study.name, "study started");
+        Ok(study)
+    }
+
+    /// The study object of a plan (not yet listed or started).
+    fn study(&self, id: &str, plan: &Plan, created: String) -> Arc<Study> {
+        let progress = Progress::default();
+        progress.runs_total.store(plan.runs(), Ordering::Relaxed);
+        Arc::new(Study {
+            id: id.to_string(),
+            name: plan.spec.name.clone(),
+            title: plan.spec.title.clone(),
+            created,
+            threads: self.threads,
+            dir: self.dir.join(id),
+            progress,
+            end: Mutex::new(End::Running),
+            worker: Mutex::new(None),
+            store: Arc::clone(&self.store),
+        })
+    }
+
+    /// Start a listed study's thread, keeping the runs in `earlier`.
+    fn spawn(
+        &self,
+        study: &Arc<Study>,
+        source: Source,
+        plan: Plan,
+        command: String,
+        earlier: Vec<RunResult>,
+    ) {
+        let worker = Arc::clone(study);
         let threads = self.threads;
         let spawned = std::thread::Builder::new()
-            .name(format!("study-{id}"))
-            .spawn(move || work(&worker, &source, &plan, threads, &command));
+            .name(format!("study-{}", study.id))
+            .spawn(move || work(&worker, &source, &plan, threads, &command, &earlier));
         match spawned {
             Ok(h) => *lock(&study.worker) = Some(h),
             Err(e) => study.finish(End::Failed(format!("cannot start its thread: {e}"))),
         }
-        tracing::info!(id = %study.id, name = %study.name, "study started");
-        Ok(study)
+    }
+
+    /// Resume the studies among `ids` (runs a crashed server left
+    /// interrupted): each from its `request.json`, keeping the runs its
+    /// `runs.jsonl` holds and running the rest, under its own id. A study
+    /// that cannot be resumed (no request kept, or one this server's
+    /// limits refuse) stays interrupted. The ids resumed.
+    pub fn resume(&self, ids: &[String]) -> Vec<String> {
+        let mut resumed = Vec::new();
+        for id in ids {
+            let row = match self.store.get(id) {
+                Ok(Some(r)) if r.kind == RunKind::Study => r,
+                Ok(_) => continue,
+                Err(e) => {
+                    tracing::error!(%id, "cannot read an interrupted study's row: {e}");
+                    continue;
+                }
+            };
+            let dir = self.dir.join(id);
+            let asked = std::fs::read(dir.join(REQUEST))
+                .map_err(|e| e.to_string())
+                .and_then(|b| serde_json::from_slice::<CreateStudy>(&b).map_err(|e| e.to_string()));
+            let checked = asked.and_then(|req| {
+                check(req, self.max_runs, self.max_particles).map_err(|e| e.to_string())
+            });
+            let (source, plan, command) = match checked {
+                Ok(c) => c,
+                Err(e) => {
+                    tracing::warn!(%id, "an interrupted study cannot be resumed: {e}");
+                    continue;
+                }
+            };
+            if let Err(e) = self.store.reopen(id) {
+                tracing::error!(%id, "cannot mark a resumed study running: {e}");
+                continue;
+            }
+            let earlier = runs_file::read(&dir);
+            tracing::info!(%id, done = earlier.len(), runs = plan.runs(), "resuming a study");
+            let study = self.study(id, &plan, row.created.clone());
+            lock(&self.studies).push(Arc::clone(&study));
+            self.spawn(&study, source, plan, command, earlier);
+            resumed.push(id.clone());
+        }
+        resumed
     }
 
     /// Remove an ended study: from the list, the catalogue and the disk
@@ -445,18 +519,37 @@ impl StudyRegistry {
     }
 }
 
-/// The study thread: run, then record how it ended.
-fn work(study: &Study, source: &Source, plan: &Plan, threads: usize, command: &str) {
+/// The study thread: run (each finished run appended to `runs.jsonl`),
+/// then record how it ended.
+fn work(
+    study: &Study,
+    source: &Source,
+    plan: &Plan,
+    threads: usize,
+    command: &str,
+    earlier: &[RunResult],
+) {
+    let runs = match RunsFile::open(&study.dir) {
+        Ok(f) => Some(f),
+        Err(e) => {
+            tracing::error!(id = %study.id, "cannot keep finished runs (the study cannot be resumed): {e}");
+            None
+        }
+    };
+    let on_done = |r: &RunResult| {
+        if let Some(f) = &runs
+            && let Err(e) = f.append(r)
+        {
+            tracing::error!(id = %study.id, "cannot keep a finished run: {e}");
+        }
+    };
+    let how = study::Execution {
+        threads,
+        command,
+        earlier,
+    };
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        study::execute(
-            source,
-            plan,
-            &study.dir,
-            threads,
-            &study.progress,
-            command,
-            &|_| {},
-        )
+        study::execute(source, plan, &study.dir, how, &study.progress, &on_done)
     }));
     let end = match run {
         Ok(Ok(outcome)) => End::Done(Box::new(outcome)),

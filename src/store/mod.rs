@@ -290,6 +290,16 @@ impl Store {
             .collect())
     }
 
+    /// Mark an interrupted run `id` running again (a study resumed after
+    /// a crash); false if there is no such run.
+    pub fn reopen(&self, id: &str) -> Result<bool, StoreError> {
+        let n = self.backend.execute(
+            "UPDATE runs SET status = 'running', ended = NULL, error = NULL WHERE id = $1",
+            &[Param::Text(id.to_string())],
+        )?;
+        Ok(n > 0)
+    }
+
     /// Remove run `id`'s row (its caller removes its files); false if
     /// there is none.
     pub fn remove(&self, id: &str) -> Result<bool, StoreError> {

@@ -15,6 +15,7 @@ pub mod builtin;
 pub mod output;
 pub mod plot;
 pub mod runner;
+pub mod runs_file;
 pub mod study_spec;
 
 use std::path::Path;
@@ -53,19 +54,32 @@ impl Source {
     }
 }
 
-/// Run a planned study on `threads` workers and write its folder `dir`.
-/// `command` is quoted in the report; `on_done` sees each finished run.
+/// How a study is run: on how many workers, the command quoted in its
+/// report, the runs of an interrupted attempt to keep.
+#[derive(Debug, Clone, Copy)]
+pub struct Execution<'a> {
+    pub threads: usize,
+    pub command: &'a str,
+    pub earlier: &'a [RunResult],
+}
+
+/// Run a planned study and write its folder `dir`; `on_done` sees each
+/// finished run.
 pub fn execute(
     source: &Source,
     plan: &Plan,
     dir: &Path,
-    threads: usize,
+    how: Execution<'_>,
     progress: &Progress,
-    command: &str,
     on_done: &(dyn Fn(&RunResult) + Sync),
 ) -> anyhow::Result<Outcome> {
+    let Execution {
+        threads,
+        command,
+        earlier,
+    } = how;
     let started = Instant::now();
-    let results = runner::run_all(plan, threads, progress, on_done);
+    let results = runner::run_all(plan, threads, progress, earlier, on_done);
     if progress.cancel.load(std::sync::atomic::Ordering::Relaxed) {
         anyhow::bail!("the study was cancelled");
     }

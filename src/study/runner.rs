@@ -14,7 +14,7 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::study_spec::{Edge, Plan, Point, with_pins};
 use crate::batch::run::RunStatus;
@@ -46,7 +46,7 @@ impl Progress {
 }
 
 /// One run's outcome, with its recorded series.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunResult {
     pub point: usize,
     pub repetition: u32,
@@ -273,6 +273,8 @@ pub fn settled(t: &[f64], y: &[f64], y0: f64) -> Option<f64> {
 
 /// Run every run of the plan on `threads` workers; results in plan order
 /// (point-major, then repetition). `on_done` is called after each run.
+/// Runs in `earlier` (of an interrupted study of the same plan) are taken
+/// as they are and not run again.
 ///
 /// A repetition that would repeat an earlier one exactly (see
 /// [`seed_only_picks_pins`]: a random choice of pins that came out the
@@ -282,6 +284,7 @@ pub fn run_all(
     plan: &Plan,
     threads: usize,
     progress: &Progress,
+    earlier: &[RunResult],
     on_done: &(dyn Fn(&RunResult) + Sync),
 ) -> Vec<RunResult> {
     let reps = plan.spec.repetitions;
@@ -322,12 +325,47 @@ pub fn run_all(
             copies[j].push(k);
         }
     }
-    let to_run: Vec<usize> = (0..jobs.len()).filter(|&k| repeats[k].is_none()).collect();
     let total: u64 = jobs.iter().map(|&(p, _)| steps[p]).sum();
     progress.steps_total.store(total, Ordering::Relaxed);
     progress.runs_total.store(jobs.len(), Ordering::Relaxed);
+    let mut done_before: Vec<Option<RunResult>> = vec![None; jobs.len()];
+    for r in earlier {
+        if let Some(k) = jobs.iter().position(|&j| j == (r.point, r.repetition)) {
+            done_before[k] = Some(r.clone());
+        }
+    }
+    let copy_of = |source: &RunResult, k: usize| {
+        let (p, rep) = jobs[k];
+        let mut copy = source.clone();
+        copy.repetition = rep;
+        copy.seed = run_seed(plan.spec.seed, p, rep);
+        copy.same_as = Some(source.repetition);
+        copy.wall_time = 0.0;
+        copy
+    };
+    // Copies of runs done before, whose own line was not written.
+    for k in 0..jobs.len() {
+        if let (Some(j), None) = (repeats[k], &done_before[k])
+            && let Some(source) = done_before[j].clone()
+        {
+            let copy = copy_of(&source, k);
+            on_done(&copy);
+            done_before[k] = Some(copy);
+        }
+    }
+    for (k, r) in done_before.iter().enumerate() {
+        if r.is_some() {
+            progress.runs_done.fetch_add(1, Ordering::Relaxed);
+            progress
+                .steps_done
+                .fetch_add(steps[jobs[k].0], Ordering::Relaxed);
+        }
+    }
+    let to_run: Vec<usize> = (0..jobs.len())
+        .filter(|&k| repeats[k].is_none() && done_before[k].is_none())
+        .collect();
     let next = AtomicUsize::new(0);
-    let slots: Mutex<Vec<Option<RunResult>>> = Mutex::new(vec![None; jobs.len()]);
+    let slots: Mutex<Vec<Option<RunResult>>> = Mutex::new(done_before);
     std::thread::scope(|s| {
         for _ in 0..threads.clamp(1, to_run.len().max(1)) {
             s.spawn(|| {
@@ -339,12 +377,7 @@ pub fn run_all(
                     let res = run_one(plan, &plan.points[p], r, progress);
                     let mut done = vec![(k, res)];
                     for &c in &copies[k] {
-                        let (_, rep) = jobs[c];
-                        let mut copy = done[0].1.clone();
-                        copy.repetition = rep;
-                        copy.seed = run_seed(plan.spec.seed, p, rep);
-                        copy.same_as = Some(r);
-                        copy.wall_time = 0.0;
+                        let copy = copy_of(&done[0].1, c);
                         progress.steps_done.fetch_add(steps[p], Ordering::Relaxed);
                         done.push((c, copy));
                     }
@@ -408,7 +441,7 @@ mod tests {
         .expect("valid study");
         let plan = super::super::study_spec::plan(spec).expect("plans");
         let progress = Progress::default();
-        let out = run_all(&plan, 2, &progress, &|_| {});
+        let out = run_all(&plan, 2, &progress, &[], &|_| {});
         assert_eq!(out.len(), 12);
         assert_eq!(progress.runs_done.load(Ordering::Relaxed), 12);
         assert_eq!(

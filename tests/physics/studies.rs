@@ -11,16 +11,13 @@ fn run(name: &str, dir: &Path) -> Outcome {
     let source = Source::Builtin(b, Scale::Quick);
     let plan = source.plan().expect("the built-in plans");
     let out = dir.join(name);
-    let o = study::execute(
-        &source,
-        &plan,
-        &out,
-        2,
-        &Progress::default(),
-        "test",
-        &|_| {},
-    )
-    .expect("the study runs");
+    let how = study::Execution {
+        threads: 2,
+        command: "test",
+        earlier: &[],
+    };
+    let o = study::execute(&source, &plan, &out, how, &Progress::default(), &|_| {})
+        .expect("the study runs");
     check_files(&out, &o);
     for f in &o.findings {
         println!(

@@ -2,7 +2,9 @@
 //! PostgreSQL: a recorded batch run, a realtime run with control
 //! operations and a study, then a restart on the same data directory. All
 //! three are listed with their files byte-identical; a new run gets a new
-//! id and touches none of the old files.
+//! id and touches none of the old files. A study killed part-way resumes
+//! at the next start with the runs it had finished, and ends with the
+//! files of a study never interrupted.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -348,5 +350,135 @@ async fn keep_runs_removes_the_oldest_ended_runs_with_their_files() {
     for (k, id) in ids.iter().enumerate() {
         let folder = data.path().join("sessions").join(id);
         assert_eq!(folder.exists(), k >= 2, "{id}'s folder");
+    }
+}
+
+/// The files of a done study, with `runs.csv`'s wall-time column cut.
+fn study_results(dir: &Path) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    for e in std::fs::read_dir(dir).expect("study folder").flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !(name.ends_with(".csv")) {
+            continue;
+        }
+        let text = std::fs::read_to_string(e.path()).expect("read");
+        let text = if name == "runs.csv" {
+            let wall = text
+                .lines()
+                .next()
+                .and_then(|h| h.split(',').position(|c| c == "wall_time"))
+                .expect("a wall_time column");
+            text.lines()
+                .map(|l| {
+                    let mut f: Vec<&str> = l.split(',').collect();
+                    f.remove(wall);
+                    f.join(",")
+                })
+                .collect::<Vec<_>>()
+                .join("\n")
+        } else {
+            text
+        };
+        out.insert(name, text);
+    }
+    out
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_interrupted_study_resumes_its_remaining_runs() {
+    let mut base_spec = batch_spec();
+    base_spec["grid"] = json!({ "nx": 32, "ny": 32, "spacing": 0.05, "orientation": "vertical" });
+    base_spec["run"]["duration"] = json!(4.0);
+    let study = json!({
+        "version": 1,
+        "name": "resumed",
+        "base": base_spec,
+        "vary": [{ "parameter": "damping", "values": [0.1, 0.2, 0.4, 0.8, 1.6, 3.2] }]
+    });
+    let args = ["--study-threads", "1"];
+    let client = reqwest::Client::new();
+
+    // Uninterrupted, for comparison.
+    let whole = tempfile::tempdir().expect("tempdir");
+    let (child, base) = common::spawn_server_with(whole.path(), &args);
+    let _whole_child = common::Guard(child);
+    let v = post(
+        &client,
+        format!("{base}/api/v1/studies"),
+        json!({ "spec": study }),
+    )
+    .await;
+    let whole_id = v["id"].as_str().expect("id").to_string();
+    common::poll_json(
+        &client,
+        &format!("{base}/api/v1/studies/{whole_id}"),
+        Duration::from_secs(120),
+        |v| v["status"] == "done",
+    )
+    .await;
+
+    // Killed after some of its runs, then resumed by a restart.
+    let data = tempfile::tempdir().expect("tempdir");
+    let (child, base) = common::spawn_server_with(data.path(), &args);
+    let mut child = common::Guard(child);
+    let v = post(
+        &client,
+        format!("{base}/api/v1/studies"),
+        json!({ "spec": study }),
+    )
+    .await;
+    let id = v["id"].as_str().expect("id").to_string();
+    let seen = common::poll_json(
+        &client,
+        &format!("{base}/api/v1/studies/{id}"),
+        Duration::from_secs(120),
+        |v| v["progress"]["runs_done"].as_u64().is_some_and(|n| n >= 2),
+    )
+    .await;
+    child.0.kill().expect("SIGKILL");
+    child.0.wait().expect("wait");
+    let done_before = seen["progress"]["runs_done"].as_u64().expect("runs_done");
+    assert!(done_before < 6, "killed with runs left: {seen}");
+    let kept = std::fs::read_to_string(data.path().join("studies").join(&id).join("runs.jsonl"))
+        .expect("runs.jsonl");
+    let kept = kept.lines().count();
+    assert!((2..6).contains(&kept), "{kept} runs kept");
+
+    let (child, base) = common::spawn_server_with(data.path(), &args);
+    let _child = common::Guard(child);
+    let v = common::get_json(&client, format!("{base}/api/v1/studies/{id}")).await;
+    assert_eq!(v["status"], "running", "resumed under its own id: {v}");
+    let done = common::poll_json(
+        &client,
+        &format!("{base}/api/v1/studies/{id}"),
+        Duration::from_secs(120),
+        |v| v["status"] == "done",
+    )
+    .await;
+    assert_eq!(done["progress"]["runs_done"], 6, "{done}");
+    let row = common::get_json(&client, format!("{base}/api/v1/runs/{id}")).await;
+    assert_eq!(row["status"], "done", "{row}");
+    let runs = std::fs::read_to_string(data.path().join("studies").join(&id).join("runs.jsonl"))
+        .expect("runs.jsonl");
+    assert_eq!(
+        runs.lines().count(),
+        6,
+        "each run once: the kept ones were not run again"
+    );
+    let (resumed, never) = (
+        study_results(&data.path().join("studies").join(&id)),
+        study_results(&whole.path().join("studies").join(&whole_id)),
+    );
+    assert_eq!(
+        resumed.keys().collect::<Vec<_>>(),
+        never.keys().collect::<Vec<_>>()
+    );
+    for (name, text) in &resumed {
+        let other = &never[name];
+        let differ = text.lines().zip(other.lines()).find(|(a, b)| a != b);
+        assert!(
+            differ.is_none() && text.lines().count() == other.lines().count(),
+            "{name}: the same as a study never interrupted; first difference {differ:?}"
+        );
     }
 }
