@@ -148,13 +148,40 @@ pub async fn serve_app(listener: tokio::net::TcpListener, state: AppState, drain
     listen::serve_connections(listener, app(state), limits, stats, shutdown, drain).await;
 }
 
+/// Tell the catalogue where this replica serves (a named replica that
+/// advertises its URL), for replicas that share it (`replica.rs`).
+async fn announce(state: &AppState) {
+    let (Some(name), Some(url)) = (
+        state.replica.name.clone(),
+        state.replica.advertise_url.clone(),
+    ) else {
+        return;
+    };
+    let store = Arc::clone(&state.store);
+    let done = tokio::task::spawn_blocking(move || {
+        store.announce(
+            &name,
+            &url,
+            crate::io::timestamp::unix_ms(std::time::SystemTime::now()),
+        )
+    })
+    .await;
+    if let Ok(Err(e)) = done {
+        tracing::warn!("cannot announce this replica in the catalogue: {e}");
+    }
+}
+
 /// Now and then, stop sessions that nobody has watched or asked about for
-/// the idle timeout (realtime ones, and batch ones that have ended).
+/// the idle timeout (realtime ones, and batch ones that have ended); once
+/// a minute, announce this replica again.
 async fn reap_idle(state: AppState, retention: Retention, data_dir: PathBuf) {
     let mut tick = tokio::time::interval(Duration::from_secs(5));
     let replica = state.replica.name.clone().unwrap_or_default();
     for round in 0u64.. {
         tick.tick().await;
+        if round % 12 == 11 {
+            announce(&state).await;
+        }
         // Retention once a minute (and before serving, in `serve`).
         if round % 12 == 11 && !retention.is_unbounded() {
             let (store, dir, replica) =
@@ -224,6 +251,7 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
         "telar serving"
     );
     eprintln!("telar: listening on http://{local}");
+    announce(&state).await;
     let reaper = tokio::spawn(reap_idle(
         state.clone(),
         config.retention,
@@ -232,9 +260,16 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let registry = Arc::clone(&state.registry);
     let studies = Arc::clone(&state.studies);
     let solves = Arc::clone(&state.solves);
+    let (store, name) = (Arc::clone(&state.store), state.replica.name.clone());
     let accepting = tokio::spawn(serve_app(listener, state, STOP_WAIT + DRAIN_WAIT));
     shutdown_signal().await;
     tracing::info!("shutting down");
+    if let Some(name) = name {
+        let withdrawn = tokio::task::spawn_blocking(move || store.withdraw(&name)).await;
+        if let Ok(Err(e)) = withdrawn {
+            tracing::warn!("cannot withdraw this replica from the catalogue: {e}");
+        }
+    }
     registry.begin_shutdown();
     studies.begin_shutdown();
     solves.shut_down();
@@ -242,7 +277,7 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     // Let WebSocket tasks send their close frames.
     tokio::time::sleep(Duration::from_millis(100)).await;
     let stopping = tokio::task::spawn_blocking(move || {
-        studies.cancel_all();
+        studies.interrupt_all();
         registry.stop_all();
     });
     if tokio::time::timeout(STOP_WAIT, stopping).await.is_err() {

@@ -19,7 +19,11 @@
 //! each peer (`--peers`: base URLs, or `dns:HOST:PORT`, which resolves
 //! `HOST` to all its addresses, as a headless Service does). The answers
 //! are kept: looked up again when a name is missing (at most once a second)
-//! and when they are older than five seconds.
+//! and when they are older than five seconds. A named replica that
+//! advertises its URL also announces it in the run catalogue, at start
+//! and once a minute, and withdraws it at shutdown: replicas that share a
+//! PostgreSQL catalogue find a name no peer answers to there (an
+//! announcement counts for three minutes), with no `--peers` at all.
 //!
 //! Every session view carries `replica` and, where the replica knows its
 //! own address (`--advertise-url`), an absolute `stream_url` and `url`, so
@@ -243,6 +247,29 @@ fn id_in_path(path: &str) -> Option<&str> {
     (!id.is_empty()).then_some(id)
 }
 
+/// How long a replica's announcement in the catalogue counts (it is
+/// renewed once a minute).
+const ANNOUNCED_FOR: Duration = Duration::from_secs(180);
+
+/// The URL replica `name` announced in the catalogue lately, if it did
+/// (replicas that share a PostgreSQL catalogue find each other so, with
+/// no `--peers`).
+async fn announced_url(state: &AppState, name: &str) -> Option<String> {
+    let store = std::sync::Arc::clone(&state.store);
+    let name = name.to_string();
+    let since = crate::io::timestamp::unix_ms(std::time::SystemTime::now())
+        - ANNOUNCED_FOR.as_millis() as i64;
+    let found = tokio::task::spawn_blocking(move || store.replica_url(&name, since)).await;
+    match found {
+        Ok(Ok(url)) => url,
+        Ok(Err(e)) => {
+            tracing::warn!("cannot look up a replica in the catalogue: {e}");
+            None
+        }
+        Err(_) => None,
+    }
+}
+
 /// Middleware: send a request for another replica's session or study there.
 pub async fn route_to_owner(State(state): State<AppState>, req: Request, next: Next) -> Response {
     let Some(me) = state.replica.name.as_deref() else {
@@ -258,7 +285,11 @@ pub async fn route_to_owner(State(state): State<AppState>, req: Request, next: N
         return next.run(req).await;
     }
     let (id, owner) = (id.to_string(), owner.to_string());
-    match state.peers.url_of(&state.replica, &owner).await {
+    let url = match state.peers.url_of(&state.replica, &owner).await {
+        Some(url) => Some(url),
+        None => announced_url(&state, &owner).await,
+    };
+    match url {
         Some(base) => {
             let path = req
                 .uri()

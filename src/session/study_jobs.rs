@@ -23,7 +23,7 @@ use serde_json::json;
 
 use crate::cloth::SpecError;
 use crate::io::timestamp;
-use crate::store::{RunEnd, RunKind, RunRecord, Store};
+use crate::store::{RunEnd, RunKind, RunQuery, RunRecord, Store};
 use crate::study::runs_file::{self, RunsFile};
 use crate::study::{self, BUILTINS, Outcome, Plan, Progress, RunResult, Scale, Source, StudySpec};
 
@@ -165,6 +165,8 @@ pub struct Study {
     worker: Mutex<Option<JoinHandle<()>>>,
     /// The catalogue, told how the study ended.
     store: Arc<Store>,
+    /// Stopped by the server's shutdown: left `interrupted`, to resume.
+    interrupting: AtomicBool,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -237,6 +239,30 @@ impl Study {
         };
         if let Err(e) = self.store.finish(&self.id, &end) {
             tracing::error!(id = %self.id, "cannot record the study's end in the catalogue: {e}");
+        }
+    }
+
+    /// Stopped by a shutdown: cancelled here, `interrupted` in the
+    /// catalogue, so that the next start resumes it.
+    fn interrupted(&self) {
+        {
+            let mut e = lock(&self.end);
+            if !matches!(*e, End::Running) {
+                return;
+            }
+            *e = End::Cancelled;
+        }
+        let end = RunEnd {
+            status: "interrupted".into(),
+            ended: timestamp::now(),
+            observables: None,
+            files: Vec::new(),
+            error: Some(
+                "the server shut down before the study ended; its next start resumes it".into(),
+            ),
+        };
+        if let Err(e) = self.store.finish(&self.id, &end) {
+            tracing::error!(id = %self.id, "cannot record the study's interruption: {e}");
         }
     }
 
@@ -413,6 +439,7 @@ impl StudyRegistry {
             end: Mutex::new(End::Running),
             worker: Mutex::new(None),
             store: Arc::clone(&self.store),
+            interrupting: AtomicBool::new(false),
         })
     }
 
@@ -437,13 +464,29 @@ impl StudyRegistry {
     }
 
     /// Resume the studies among `ids` (runs a crashed server left
-    /// interrupted): each from its `request.json`, keeping the runs its
+    /// running, now interrupted) and this replica's studies a shutdown
+    /// left interrupted: each from its `request.json`, keeping the runs its
     /// `runs.jsonl` holds and running the rest, under its own id. A study
     /// that cannot be resumed (no request kept, or one this server's
     /// limits refuse) stays interrupted. The ids resumed.
     pub fn resume(&self, ids: &[String]) -> Vec<String> {
+        // And those a graceful shutdown left interrupted.
+        let query = RunQuery {
+            status: Some("interrupted".into()),
+            kind: Some(RunKind::Study),
+            replica: Some(self.replica.clone()),
+            limit: 500,
+            ..RunQuery::default()
+        };
+        let mut ids = ids.to_vec();
+        match self.store.list(&query) {
+            Ok(rows) => ids.extend(rows.into_iter().map(|r| r.id)),
+            Err(e) => tracing::error!("cannot list the interrupted studies: {e}"),
+        }
+        ids.sort();
+        ids.dedup();
         let mut resumed = Vec::new();
-        for id in ids {
+        for id in &ids {
             let row = match self.store.get(id) {
                 Ok(Some(r)) if r.kind == RunKind::Study => r,
                 Ok(_) => continue,
@@ -505,16 +548,27 @@ impl StudyRegistry {
         self.shutting_down.store(true, Ordering::Release);
     }
 
-    /// Cancel every running study and wait for them (blocking).
-    pub fn cancel_all(&self) {
+    /// Stop every running study for a shutdown and wait for them
+    /// (blocking): each is left `interrupted` in the catalogue, with the
+    /// runs it finished kept, and the next start resumes it.
+    pub fn interrupt_all(&self) {
         let all = self.list();
         for s in &all {
+            s.interrupting.store(true, Ordering::Release);
             s.progress.cancel.store(true, Ordering::Relaxed);
         }
+        let deadline = Instant::now() + CANCEL_WAIT;
         for s in &all {
-            if s.status() == StudyStatus::Running {
-                s.cancel(CANCEL_WAIT);
+            let handle = lock(&s.worker).take();
+            if let Some(h) = handle {
+                while !h.is_finished() && Instant::now() < deadline {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                if h.is_finished() {
+                    let _ = h.join();
+                }
             }
+            s.interrupted();
         }
     }
 }
@@ -557,6 +611,11 @@ fn work(
         Ok(Err(e)) => End::Failed(format!("{e:#}")),
         Err(_) => End::Failed("the study's thread panicked".into()),
     };
+    if study.interrupting.load(Ordering::Acquire) && !matches!(end, End::Done(_)) {
+        tracing::info!(id = %study.id, "study interrupted by the shutdown");
+        study.interrupted();
+        return;
+    }
     tracing::info!(id = %study.id, status = match &end {
         End::Done(_) => "done",
         End::Failed(_) => "failed",

@@ -3,9 +3,10 @@
 //! backends run the same SQL (TEXT and BIGINT mean the same to both).
 
 /// `(version, statements)`, in order.
-pub const STEPS: &[(i64, &str)] = &[(
-    1,
-    "CREATE TABLE counters (
+pub const STEPS: &[(i64, &str)] = &[
+    (
+        1,
+        "CREATE TABLE counters (
         name TEXT PRIMARY KEY,
         value BIGINT NOT NULL
     );
@@ -28,7 +29,16 @@ pub const STEPS: &[(i64, &str)] = &[(
     );
     CREATE INDEX runs_status ON runs (status, seq);
     CREATE INDEX runs_replica ON runs (replica, status);",
-)];
+    ),
+    (
+        2,
+        "CREATE TABLE replicas (
+        name TEXT PRIMARY KEY,
+        url TEXT NOT NULL,
+        seen_ms BIGINT NOT NULL
+    );",
+    ),
+];
 
 /// Refuse a database that a newer telar has migrated past what this one
 /// knows.

@@ -290,6 +290,43 @@ impl Store {
             .collect())
     }
 
+    /// Say that replica `name` serves at `url` now (at start, then once a
+    /// minute), so that any replica sharing the catalogue can send a
+    /// request for one of its runs there.
+    pub fn announce(&self, name: &str, url: &str, now_ms: i64) -> Result<(), StoreError> {
+        self.backend.execute(
+            "INSERT INTO replicas (name, url, seen_ms) VALUES ($1, $2, $3) \
+             ON CONFLICT (name) DO UPDATE SET url = $2, seen_ms = $3",
+            &[
+                Param::Text(name.to_string()),
+                Param::Text(url.to_string()),
+                Param::Int(now_ms),
+            ],
+        )?;
+        Ok(())
+    }
+
+    /// Replica `name` stops serving (a graceful shutdown).
+    pub fn withdraw(&self, name: &str) -> Result<(), StoreError> {
+        self.backend.execute(
+            "DELETE FROM replicas WHERE name = $1",
+            &[Param::Text(name.to_string())],
+        )?;
+        Ok(())
+    }
+
+    /// The URL replica `name` announced, if it did so at `since_ms` or later.
+    pub fn replica_url(&self, name: &str, since_ms: i64) -> Result<Option<String>, StoreError> {
+        let rows = self.backend.query(
+            "SELECT url FROM replicas WHERE name = $1 AND seen_ms >= $2",
+            &[Param::Text(name.to_string()), Param::Int(since_ms)],
+        )?;
+        Ok(rows.first().and_then(|r| match r.first() {
+            Some(Cell::Text(url)) => Some(url.clone()),
+            _ => None,
+        }))
+    }
+
     /// Mark an interrupted run `id` running again (a study resumed after
     /// a crash); false if there is no such run.
     pub fn reopen(&self, id: &str) -> Result<bool, StoreError> {

@@ -169,6 +169,44 @@ fn check_backend(open: &dyn Fn() -> Store) {
     assert!(store.remove("s2").expect("remove"));
     assert!(!store.remove("s2").expect("remove"));
     assert!(store.get("s2").expect("get").is_none());
+
+    // An interrupted run made running again (a resumed study).
+    assert!(store.reopen("st1").expect("reopen"));
+    let st1 = store.get("st1").expect("get").expect("st1");
+    assert_eq!(
+        (st1.status.as_str(), st1.ended, st1.error),
+        ("running", None, None)
+    );
+    assert!(!store.reopen("nosuch").expect("reopen"));
+
+    // Replicas announce where they serve; a stale or withdrawn one is not found.
+    store
+        .announce("a", "http://10.0.0.1:8080", 1000)
+        .expect("announce");
+    store
+        .announce("a", "http://10.0.0.2:8080", 2000)
+        .expect("again");
+    store
+        .announce("b", "http://10.0.0.3:8080", 500)
+        .expect("announce");
+    let reopened = open();
+    assert_eq!(
+        reopened.replica_url("a", 1500).expect("look up").as_deref(),
+        Some("http://10.0.0.2:8080"),
+        "the newest announcement"
+    );
+    assert_eq!(
+        reopened.replica_url("b", 1500).expect("look up"),
+        None,
+        "too old"
+    );
+    assert_eq!(reopened.replica_url("c", 0).expect("look up"), None);
+    reopened.withdraw("a").expect("withdraw");
+    assert_eq!(
+        reopened.replica_url("a", 0).expect("look up"),
+        None,
+        "withdrawn"
+    );
 }
 
 #[test]

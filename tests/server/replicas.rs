@@ -1,6 +1,8 @@
 //! Many replicas: a session lives on the replica that made it, and a request
 //! that reaches another replica is led to it (`src/server/replica.rs`).
-//! Two servers in this process, replicas `a` and `b`, each the other's peer.
+//! Two servers in this process, replicas `a` and `b`, each the other's peer;
+//! and two `telar serve` processes that share a PostgreSQL catalogue and
+//! find each other in it, with no peers given.
 
 use crate::common;
 
@@ -40,6 +42,18 @@ fn spec() -> Value {
     })
 }
 
+/// A session made on the server at `base`: its view.
+async fn create(client: &reqwest::Client, base: &str) -> Value {
+    let r = client
+        .post(format!("{base}/api/v1/sessions"))
+        .json(&spec())
+        .send()
+        .await
+        .expect("post");
+    assert_eq!(r.status(), 201);
+    r.json().await.expect("json")
+}
+
 /// A client that does not follow redirects, to look at them.
 fn no_follow() -> reqwest::Client {
     reqwest::Client::builder()
@@ -67,14 +81,7 @@ async fn a_request_that_reaches_the_wrong_replica_is_led_to_the_right_one() {
     let raw = no_follow();
 
     // Made on a: the id, the views and the stream URL name a.
-    let r = raw
-        .post(format!("{url_a}/api/v1/sessions"))
-        .json(&spec())
-        .send()
-        .await
-        .expect("post");
-    assert_eq!(r.status(), 201);
-    let s: Value = r.json().await.expect("json");
+    let s = create(&raw, &url_a).await;
     let id = s["id"].as_str().expect("id").to_string();
     assert!(id.starts_with("a."), "{id}");
     assert_eq!(s["replica"], "a");
@@ -169,4 +176,59 @@ async fn a_server_alone_keeps_short_ids_and_no_absolute_urls() {
         .await
         .expect("get");
     assert_eq!(r.status(), 404);
+}
+
+/// A free loopback port (bound, then let go).
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    l.local_addr().expect("addr").port()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn replicas_sharing_a_postgres_catalogue_find_each_other_there() {
+    let pg = common::postgres::Postgres::start();
+    let url = pg.new_database("replicas");
+    let raw = no_follow();
+    let (port_a, port_b) = (free_port(), free_port());
+    let (url_a, url_b) = (
+        format!("http://127.0.0.1:{port_a}"),
+        format!("http://127.0.0.1:{port_b}"),
+    );
+    let (data_a, data_b) = (
+        tempfile::tempdir().expect("tempdir"),
+        tempfile::tempdir().expect("tempdir"),
+    );
+    // No --peers: each knows only the catalogue.
+    let start = |name: &str, port: u16, own: &str, data: &std::path::Path| {
+        let args = [
+            "--database",
+            &url,
+            "--replica",
+            name,
+            "--advertise-url",
+            own,
+        ];
+        common::spawn_server_at(&format!("127.0.0.1:{port}"), data, &args).0
+    };
+    let mut a = common::Guard(start("a", port_a, &url_a, data_a.path()));
+    let _b = common::Guard(start("b", port_b, &url_b, data_b.path()));
+
+    let id = create(&raw, &url_a).await["id"]
+        .as_str()
+        .expect("id")
+        .to_string();
+    // b lists it (one catalogue) and sends its requests to a.
+    let runs = common::get_json(&raw, format!("{url_b}/api/v1/runs")).await;
+    assert_eq!(runs["runs"][0]["id"], id.as_str(), "{runs}");
+    let path = format!("/api/v1/sessions/{id}/frame");
+    let r = raw.get(format!("{url_b}{path}")).send().await.expect("get");
+    assert_eq!(r.status(), 307);
+    assert_eq!(r.headers()["location"], format!("{url_a}{path}").as_str());
+
+    // a shuts down and withdraws: b says it is gone.
+    common::sigterm_exits_zero_within(&mut a.0, std::time::Duration::from_secs(5));
+    let r = raw.get(format!("{url_b}{path}")).send().await.expect("get");
+    assert_eq!(r.status(), 404);
+    let body: Value = r.json().await.expect("json");
+    assert_eq!(body["error"]["code"], "replica_gone", "{body}");
 }

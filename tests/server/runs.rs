@@ -445,7 +445,7 @@ async fn an_interrupted_study_resumes_its_remaining_runs() {
     assert!((2..6).contains(&kept), "{kept} runs kept");
 
     let (child, base) = common::spawn_server_with(data.path(), &args);
-    let _child = common::Guard(child);
+    let mut child = common::Guard(child);
     let v = common::get_json(&client, format!("{base}/api/v1/studies/{id}")).await;
     assert_eq!(v["status"], "running", "resumed under its own id: {v}");
     let done = common::poll_json(
@@ -481,4 +481,37 @@ async fn an_interrupted_study_resumes_its_remaining_runs() {
             "{name}: the same as a study never interrupted; first difference {differ:?}"
         );
     }
+
+    // A graceful shutdown leaves a running study interrupted, not
+    // cancelled, and the next start resumes it too.
+    let v = post(
+        &client,
+        format!("{base}/api/v1/studies"),
+        json!({ "spec": study }),
+    )
+    .await;
+    let second = v["id"].as_str().expect("id").to_string();
+    common::poll_json(
+        &client,
+        &format!("{base}/api/v1/studies/{second}"),
+        Duration::from_secs(120),
+        |v| v["progress"]["runs_done"].as_u64().is_some_and(|n| n >= 1),
+    )
+    .await;
+    common::sigterm_exits_zero_within(&mut child.0, Duration::from_secs(5));
+    let store = telar::store::Store::open(&telar::store::Database::Embedded, data.path())
+        .expect("the catalogue");
+    let row = store.get(&second).expect("get").expect("the row");
+    assert_eq!(row.status, "interrupted", "{row:?}");
+    drop(store);
+    let (child, base) = common::spawn_server_with(data.path(), &args);
+    let _child = common::Guard(child);
+    let done = common::poll_json(
+        &client,
+        &format!("{base}/api/v1/studies/{second}"),
+        Duration::from_secs(120),
+        |v| v["status"] == "done",
+    )
+    .await;
+    assert_eq!(done["progress"]["runs_done"], 6, "{done}");
 }
