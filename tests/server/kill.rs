@@ -1,8 +1,10 @@
 //! SIGKILL at random moments while sessions record, 20 times over one
 //! data directory: after each restart the store opens, nothing is left
 //! `running`, every row's files are there and whole (extended XYZ frames
-//! complete, CSV rows complete, JSON that parses), and every folder has
-//! its row.
+//! complete, CSV rows complete, JSON that parses), every checkpoint left
+//! (they are written every 50 steps) is whole, passes its checksum and
+//! restores into its session's spec, no half-written one is left, and every
+//! folder has its row.
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -56,7 +58,12 @@ fn whole_lines(text: &str, what: &str) -> Result<(), String> {
 }
 
 /// Every check of one restart; the runs seen.
-async fn check(client: &reqwest::Client, base: &str, data: &Path) -> usize {
+async fn check(
+    client: &reqwest::Client,
+    base: &str,
+    data: &Path,
+    checkpoints: &mut usize,
+) -> usize {
     let list = common::get_json(client, format!("{base}/api/v1/runs?limit=500")).await;
     let runs = list["runs"].as_array().expect("runs");
     let mut ids = BTreeSet::new();
@@ -112,6 +119,28 @@ async fn check(client: &reqwest::Client, base: &str, data: &Path) -> usize {
         .unwrap_or_default();
     let orphans: Vec<&String> = folders.difference(&ids).collect();
     assert!(orphans.is_empty(), "folders without a row: {orphans:?}");
+    let spec: telar::cloth::ClothSpec = serde_json::from_value(spec()).expect("spec");
+    let params = telar::cloth::Params::from_spec(&spec).expect("valid");
+    for id in &folders {
+        let dir = data.join("sessions").join(id).join("checkpoints");
+        for e in std::fs::read_dir(&dir).into_iter().flatten() {
+            let path = e.expect("entry").path();
+            let name = path
+                .file_name()
+                .expect("name")
+                .to_string_lossy()
+                .into_owned();
+            assert!(
+                name.ends_with(".ckpt") && !name.starts_with('.'),
+                "{id}: a half-written checkpoint left: {name}"
+            );
+            let (_, body) = telar::session::checkpoints::load(&path, &spec)
+                .unwrap_or_else(|e| panic!("{id}/{name}: {e}"));
+            telar::cloth::Simulation::restore(params.clone(), 1, &body)
+                .unwrap_or_else(|e| panic!("{id}/{name}: {e}"));
+            *checkpoints += 1;
+        }
+    }
     runs.len()
 }
 
@@ -120,12 +149,14 @@ async fn sigkill_at_random_moments_leaves_the_catalogue_and_files_agreeing() {
     let data = tempfile::tempdir().expect("tempdir");
     let client = reqwest::Client::new();
     let mut seen = 0;
+    let mut checkpoints = 0;
+    let args = ["--checkpoint-every-steps", "50"];
     // A fixed sequence of waits from 30 to 400 ms, so a failure repeats.
     let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
     for round in 0..20 {
-        let (child, base) = common::spawn_server_with(data.path(), &[]);
+        let (child, base) = common::spawn_server_with(data.path(), &args);
         let mut child = common::Guard(child);
-        let now = check(&client, &base, data.path()).await;
+        let now = check(&client, &base, data.path(), &mut checkpoints).await;
         assert_eq!(
             now, seen,
             "round {round}: every run of the rounds before is listed"
@@ -151,7 +182,14 @@ async fn sigkill_at_random_moments_leaves_the_catalogue_and_files_agreeing() {
         child.0.kill().expect("SIGKILL");
         child.0.wait().expect("wait");
     }
-    let (child, base) = common::spawn_server_with(data.path(), &[]);
+    let (child, base) = common::spawn_server_with(data.path(), &args);
     let _child = common::Guard(child);
-    assert_eq!(check(&client, &base, data.path()).await, seen);
+    assert_eq!(
+        check(&client, &base, data.path(), &mut checkpoints).await,
+        seen
+    );
+    assert!(
+        checkpoints > 20,
+        "checkpoints were written: {checkpoints} checked"
+    );
 }
