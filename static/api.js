@@ -40,5 +40,8 @@ export const listRuns = (query = "") => api("GET", `/api/v1/runs${query}`);
 // POST /api/v1/sessions {replay}: session `id` again from its log.
 export const replaySession = (id, mode) => api("POST", "/api/v1/sessions", mode ? { replay: id, mode } : { replay: id });
 
+// POST /api/v1/sessions/{id}/restore: a new live session from its last checkpoint.
+export const restoreSession = (id) => api("POST", `${sessionPath(id)}/restore`, {});
+
 // POST /api/v1/sessions/{id}/fork: a new live session from a frame's step.
 export const forkSession = (id, atStep) => api("POST", `${sessionPath(id)}/fork`, { at_step: atStep });

@@ -1,8 +1,10 @@
 // Past runs and new ones from them: the catalogue's list (sessions and
 // studies, live or ended, after restarts) with a Replay button for each
-// session, and Fork here, which starts a session from the frame on screen.
+// session and Restore for one that was stopped or interrupted (a new
+// session from its last checkpoint), and Fork here, which starts a
+// session from the frame on screen.
 
-import { forkSession, listRuns, replaySession } from "./api.js";
+import { forkSession, listRuns, replaySession, restoreSession } from "./api.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -41,17 +43,27 @@ export class Runs {
         replay.type = "button";
         replay.className = "replay";
         replay.textContent = "Replay";
-        replay.addEventListener("click", () => this.replay(run.id));
+        replay.addEventListener("click", () => this.start(run.id, replaySession));
         li.append(" ", replay);
+        if (run.status === "stopped" || run.status === "interrupted") {
+          const restore = document.createElement("button");
+          restore.type = "button";
+          restore.className = "restore";
+          restore.textContent = "Restore";
+          restore.title = "A new live session from its last checkpoint";
+          restore.addEventListener("click", () => this.start(run.id, restoreSession));
+          li.append(" ", restore);
+        }
       }
       list.append(li);
     }
   }
 
-  async replay(id) {
+  // A new session from run `id` (`how`: replay or restore), joined.
+  async start(id, how) {
     $("err-runs").textContent = "";
     try {
-      const s = await replaySession(id);
+      const s = await how(id);
       this.app.join(s.id);
       this.refresh();
     } catch (e) {

@@ -185,8 +185,24 @@ test("viewer: fork here, and replay from the list of runs", async () => {
   const s = await rest(`/api/v1/sessions/${replay}`);
   assert.equal(s.replay.mismatched, 0, JSON.stringify(s.replay));
   await page.screenshot({ path: join(shots, "viewer-runs.png") });
+
+  // Stopped, the original offers Restore: a new session from its last
+  // checkpoint (written when it stopped), joined and drawn.
+  await fetch(`${base}/api/v1/sessions/${id}`, { method: "DELETE" });
+  await until("the original stopped in the catalogue", async () => (await rest(`/api/v1/runs/${id}`)).status === "stopped");
+  await page.click("#runs-refresh");
+  await page.waitForSelector(`#runs-list li[data-id="${id}"] button.restore`, { timeout: 10000 });
+  assert.equal(await page.locator(`#runs-list li[data-id="${fork}"] button.restore`).count(), 0, "a live run has no Restore");
+  await page.click(`#runs-list li[data-id="${id}"] button.restore`);
+  const restored = await page.waitForFunction((r) => window.telar.sessionId !== r && window.telar.sessionId, replay, { timeout: 10000 }).then((h) => h.jsonValue());
+  const back = await rest(`/api/v1/sessions/${restored}`);
+  assert.equal(back.restore_of.id, id);
+  assert.ok(back.restore_of.step > 0, JSON.stringify(back.restore_of));
+  const before = await page.evaluate(() => window.telar.framesDrawn);
+  await page.waitForFunction((n) => window.telar.framesDrawn > n + 3, before, { timeout: 10000 });
+  assert.equal(await page.locator("#err-runs").textContent(), "");
   assert.deepEqual(problems, []);
-  for (const sid of [id, fork, replay]) await fetch(`${base}/api/v1/sessions/${sid}`, { method: "DELETE" });
+  for (const sid of [fork, replay, restored]) await fetch(`${base}/api/v1/sessions/${sid}`, { method: "DELETE" });
   await page.close();
 });
 
