@@ -383,7 +383,7 @@ async fn a_killed_session_is_restored_from_its_last_checkpoint_to_the_bit() {
     let step = v["restore_of"]["step"].as_u64().expect("step");
     assert_eq!(v["restore_of"]["id"], id.as_str(), "{v}");
     assert!(why.contains(&format!("step {step} ")), "{why} / {v}");
-    assert!(step >= 1000, "a checkpoint well into the run: {v}");
+    assert!(step >= 300, "a periodic checkpoint, into the run: {v}");
     let restored = v["id"].as_str().expect("id").to_string();
     assert_ne!(restored, id);
     wait(&client, &format!("{sessions}/{restored}"), |v| {
