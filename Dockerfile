@@ -23,8 +23,11 @@ RUN useradd --system --uid 10001 --user-group --home-dir /data --no-create-home 
  && chown telar:telar /data
 COPY --from=build /src/target/release/telar /usr/local/bin/telar
 COPY api /usr/share/telar/api
+# Reachable from outside the container, so API tokens are required: pass
+# the admin token as TELAR_ADMIN_TOKEN=telar_admin_<secret> (docs/deploy.md).
 ENV TELAR_ADDR=0.0.0.0:8080 \
-    TELAR_DATA_DIR=/data
+    TELAR_DATA_DIR=/data \
+    TELAR_AUTH=tokens
 # Numeric, so that Kubernetes can check runAsNonRoot against it.
 USER 10001:10001
 WORKDIR /data

@@ -45,6 +45,7 @@ info:
     | 400 | `bad_body` | the body could not be read |
     | 400 | `bad_path` | a path segment is not what it must be: not UTF-8 once percent-decoded (`%FF`; `field` names the parameter, or `path` off the routes), or `{i}` or `{j}` not an integer of 0 or more |
     | 400 | `not_websocket` | the stream route was asked without a WebSocket upgrade |
+    | 401 | `unauthorized` | with `--auth tokens`: no `Authorization: Bearer <token>` (or, on the stream, no `ticket`), a malformed header, or a token that is unknown, revoked or mistyped; with `WWW-Authenticate: Bearer realm="telar"` (see **Who may do what**) |
     | 403 | `forbidden_host` | the `Host` is not one this server answers to (DNS rebinding; see **Cross-site requests**) |
     | 403 | `forbidden_origin` | a browser origin that may not change state or open the stream (see **Cross-site requests**) |
     | 404 | `not_found` | no such session, study, file or route |
@@ -59,6 +60,8 @@ info:
     | 405 | `method_not_allowed` | a method the path does not take (`PUT /api/v1/sessions`, or an unknown method) |
     | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session, studies running |
     | 429 | `busy` | a session has too many control operations waiting (64) |
+    | 429 | `quota_exceeded` | a quota of the token (`field` names it: `max_sessions`, `max_particles`, `max_studies`, `max_stored_bytes`) |
+    | 429 | `rate_limited` | more requests a second from this address or token than `--rate-limit`; `Retry-After` says in how many seconds to try again |
     | 503 | `unavailable` | a session did not answer a control operation within 10 s |
     | 503 | `store_unavailable` | the run catalogue (SQLite or PostgreSQL) failed; nothing was started |
     | 503 | `shutting_down` | `/readyz`, or a new session or study, while the server shuts down |
@@ -80,6 +83,22 @@ info:
     `--allow-host` (else `403 forbidden_host`). Allowed foreign origins get
     CORS headers and preflight answers. The whole rule is in
     `docs/limits.md`.
+
+    **Who may do what.** With `telar serve --auth tokens` every route
+    under `/api/v1` but `GET /api/v1/replica` takes `Authorization: Bearer
+    <token>` (`bearerAuth`), a token from `telar token create` or the
+    admin token of `TELAR_ADMIN_TOKEN`; the stream also opens with a
+    single-use `ticket` in its query, from
+    [`POST /api/v1/sessions/{id}/ticket`](#/paths/~1api~1v1~1sessions~1{id}~1ticket),
+    since a browser cannot set headers on a WebSocket upgrade. Everything a
+    token makes is its own: another token gets 404 for it, as if it did
+    not exist, and lists show only one's own; an admin token sees and
+    manages all. A token may have quotas (429 `quota_exceeded`), and
+    requests are rate-limited per address and per token (429
+    `rate_limited`). Without auth (`--auth none`, the default, for a
+    server on a loopback address only unless `--insecure-no-auth`), no
+    token is needed and every route is open. The viewer's files, `/healthz`,
+    `/readyz`, `/metrics` and `/api/v1/replica` never need one.
 
     **Integers and null.** A field of type `integer` takes a number written
     without a fraction or exponent: `1.0` and `1e0` are refused (422
@@ -146,6 +165,9 @@ info:
     name: MIT OR Apache-2.0
     identifier: MIT OR Apache-2.0
 
+security:
+  - bearerAuth: []
+
 servers:
   - url: http://127.0.0.1:8080
     description: "`telar serve` with its default `--addr`"
@@ -183,6 +205,7 @@ paths:
     get:
       tags: [viewer]
       operationId: viewer
+      security: []
       summary: The browser viewer
       description: The viewer's page, embedded in the binary.
       responses:
@@ -197,6 +220,7 @@ paths:
     get:
       tags: [viewer]
       operationId: viewerFile
+      security: []
       summary: One of the viewer's files
       description: A script, style sheet or other file of the viewer, by name (never a path).
       parameters:
@@ -229,6 +253,7 @@ paths:
     get:
       tags: [health]
       operationId: healthz
+      security: []
       summary: Liveness
       description: Answers 200 while the process serves HTTP at all.
       responses:
@@ -244,6 +269,7 @@ paths:
     get:
       tags: [health]
       operationId: readyz
+      security: []
       summary: Readiness
       description: |
         Answers 200 while the server takes new sessions, and 503
@@ -270,6 +296,7 @@ paths:
     get:
       tags: [health]
       operationId: getReplica
+      security: []
       summary: This replica
       description: |
         The replica's name and advertised URL (both null for a server
@@ -288,6 +315,7 @@ paths:
     get:
       tags: [health]
       operationId: metrics
+      security: []
       summary: Prometheus metrics
       description: |
         Metrics in the Prometheus text exposition format, version 0.0.4:
@@ -357,6 +385,12 @@ paths:
         Every session the server holds, oldest first: running, paused, and
         ended ones that have not been deleted (or reaped as idle).
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The sessions.
           content:
@@ -446,6 +480,10 @@ paths:
                   record: true
                   threads: 2
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '201':
           description: The session was created and is running.
           content:
@@ -517,6 +555,12 @@ paths:
       summary: Show a session
       description: The session's settings and live state. Counts as activity for the idle timeout.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The session.
           content:
@@ -543,6 +587,12 @@ paths:
         request, and its place (in `--max-sessions` and
         `--max-total-particles`) is freed only once its worker has stopped.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The session is gone.
           content:
@@ -573,6 +623,10 @@ paths:
         Stops stepping; the session becomes `paused` and keeps its state.
         Pausing a paused session does nothing and still answers 200. No body.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '404':
@@ -596,6 +650,10 @@ paths:
         `running`. Resuming a running session does nothing and still
         answers 200. No body.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '404':
@@ -620,6 +678,10 @@ paths:
         made since are dropped. A paused session stays paused. A frame of
         the new state and a `pinned` event are published at once. No body.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '404':
@@ -658,6 +720,10 @@ paths:
                 summary: Stop the gusts and the wind force
                 value: { viscosity: 0, gusts: false }
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '400':
@@ -715,6 +781,10 @@ paths:
               $ref: '#/components/schemas/PinBody'
             example: { i: 7, j: 0 }
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '400':
@@ -748,6 +818,10 @@ paths:
         Unpinning a free particle does nothing. WebSocket clients get a
         `pinned` event with the whole new list.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '400':
@@ -785,6 +859,10 @@ paths:
               $ref: '#/components/schemas/DragBody'
             example: { i: 7, j: 14, target: [0.7, -1.0, 0.5] }
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '400':
@@ -834,6 +912,10 @@ paths:
       summary: Release a dragged particle
       description: Removes the drag handle of particle `(i, j)`. Releasing a particle that is not dragged does nothing.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           $ref: '#/components/responses/Acked'
         '400':
@@ -874,6 +956,12 @@ paths:
               $ref: '#/components/schemas/ForkRequest'
             example: { at_step: 1200 }
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '201':
           description: The fork.
           content:
@@ -894,6 +982,54 @@ paths:
                 $ref: '#/components/schemas/Error'
               example:
                 error: { code: invalid_value, field: at_step, message: 'session s1 published no frame at step 7; its frames are at steps 0, 33, 66, ...' }
+  /api/v1/sessions/{id}/ticket:
+    parameters:
+      - $ref: '#/components/parameters/SessionId'
+    post:
+      tags: [stream]
+      operationId: streamTicket
+      summary: A single-use ticket to open the stream from a browser
+      description: |
+        A browser cannot set `Authorization` on a WebSocket upgrade, so
+        with `--auth tokens` it asks for a ticket (with its token, here)
+        and opens `stream` (`/api/v1/sessions/{id}/stream?ticket=...`)
+        within `expires_in` seconds. A ticket opens that session's stream
+        once, for the token that asked; it lives in the server's memory
+        only and is never logged. Why a ticket and not the token in
+        `Sec-WebSocket-Protocol`: see `api/stream.md`.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+            example: {}
+      responses:
+        '201':
+          description: The ticket.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [ticket, expires_in, stream]
+                properties:
+                  ticket: { type: string }
+                  expires_in: { type: integer, description: Seconds. }
+                  stream: { type: string, description: 'The stream''s path with the ticket in its query.' }
+              example: { ticket: 3f9c..., expires_in: 30, stream: '/api/v1/sessions/s1/stream?ticket=3f9c...' }
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '404':
+          description: No such session (or another token's).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '429':
+          $ref: '#/components/responses/TooMany'
   /api/v1/sessions/{id}/restore:
     parameters:
       - $ref: '#/components/parameters/SessionId'
@@ -922,6 +1058,12 @@ paths:
               $ref: '#/components/schemas/RestoreRequest'
             example: {}
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '201':
           description: The restored session.
           content:
@@ -961,6 +1103,12 @@ paths:
         stream, whose binary frames carry the same numbers far more
         compactly. Works on ended sessions too (their last frame).
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The latest frame.
           content:
@@ -1007,6 +1155,12 @@ paths:
         runs (what has been written so far); `summary.json` only once it has
         ended (409 `not_ready` before).
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The file.
           headers:
@@ -1083,7 +1237,19 @@ paths:
         WebSocket upgrade (400), or when the session already has its limit
         of clients (429; 16 by default). Connecting counts as activity: a
         session with a client is never reaped as idle.
+
+        With `--auth tokens` the upgrade carries `Authorization: Bearer
+        <token>` (programs) or `?ticket=` from `POST
+        /api/v1/sessions/{id}/ticket` (browsers, which cannot set headers
+        on an upgrade); without either, or with a ticket used already,
+        expired or for another session, 401.
       parameters:
+        - name: ticket
+          in: query
+          required: false
+          description: A single-use ticket from `POST /api/v1/sessions/{id}/ticket` (30 s).
+          schema:
+            type: string
         - name: Upgrade
           in: header
           required: true
@@ -1122,6 +1288,8 @@ paths:
             type: string
           example: http://localhost:5173
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
         '101':
           description: Switching Protocols; the WebSocket is open and the server sends `hello` first.
           headers:
@@ -1210,6 +1378,10 @@ paths:
                 springs: { topology: 8, stiffness: 10000 }
                 pins: { preset: top_corners }
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '200':
           description: The solve ended (see `converged`), or reached the time limit (`stopped`).
           content:
@@ -1286,6 +1458,12 @@ paths:
           in: query
           schema: { type: integer, minimum: 1, maximum: 500, default: 50 }
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: A page of runs.
           content:
@@ -1314,6 +1492,12 @@ paths:
       operationId: getRun
       summary: One run from the catalogue, with its spec
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The run.
           content:
@@ -1349,6 +1533,12 @@ paths:
         filename="{id}-{name}"` and a type by extension. Files are listed
         once the run has ended. Any other name is 404 (names, never paths).
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The file.
           content:
@@ -1374,6 +1564,12 @@ paths:
         ones (`done`, `failed`, `cancelled`) that have not been deleted or
         dropped to make room (`--max-studies-kept`).
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The studies.
           content:
@@ -1448,6 +1644,10 @@ paths:
                     series: [kinetic, mean_separation]
                     seed: 7
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
         '201':
           description: The study was checked and is running.
           headers:
@@ -1524,6 +1724,12 @@ paths:
       summary: Show a study
       description: Its status and progress; once `done`, its findings and files; once `failed`, why.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The study.
           content:
@@ -1544,6 +1750,12 @@ paths:
         list and its folder `DATA_DIR/studies/{id}/` is removed from disk.
         The answer is the study's view as of the deletion.
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The study was cancelled, or removed.
           content:
@@ -1569,6 +1781,12 @@ paths:
         `application/json`. Any name the study did not list is 404 (names,
         never paths).
       responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
         '200':
           description: The file.
           headers:
@@ -1622,6 +1840,13 @@ paths:
                 error: { code: not_ready, message: study st1 is still running; its files are written when it is done }
 
 components:
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: |
+        An API token, `telar_<id>_<secret>` (`telar token create`), with
+        `telar serve --auth tokens`. Kept hashed; shown once.
   parameters:
     RunId:
       name: id
@@ -1690,6 +1915,45 @@ components:
       example: series.csv
 
   responses:
+    Unauthorized:
+      description: 'With `--auth tokens`: no token, a malformed `Authorization` header, or a token that is unknown, revoked or mistyped.'
+      headers:
+        WWW-Authenticate:
+          description: '`Bearer realm="telar"`'
+          schema:
+            type: string
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: unauthorized, message: 'the token is not valid: unknown, revoked or mistyped' }
+    Forbidden:
+      description: 'A `Host` this server does not answer to, or a foreign `Origin` on a request that changes state.'
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error: { code: forbidden_origin, message: 'origin http://evil.example may not change state here (--allow-origin)' }
+    TooMany:
+      description: 'A server limit, a quota of the token (`quota_exceeded`, `field` names it) or the rate limit (`rate_limited`, with `Retry-After`).'
+      headers:
+        Retry-After:
+          description: Seconds to wait (the rate limit only).
+          schema:
+            type: integer
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          examples:
+            quota:
+              value:
+                error: { code: quota_exceeded, field: max_sessions, message: 'this token has 1 sessions, its quota max_sessions = 1; delete one first' }
+            rate:
+              value:
+                error: { code: rate_limited, message: 'more than 50 requests a second from this token (--rate-limit); try again in 1 s' }
     NoStudy:
       description: No such study (never started, deleted, or dropped to make room).
       content:

@@ -110,7 +110,11 @@ echo "image $IMAGE: $((size / 1000000)) MB, built in $(($(date +%s) - build_star
 step "run it on loopback with a read-only root filesystem"
 [ -n "$(podman image inspect "$IMAGE" --format '{{.Config.User}}')" ] || die "the image sets no USER"
 # (podman's complaint that there is no systemd to time the HEALTHCHECK goes to run.log)
-CID=$(podman run -d --read-only -p "127.0.0.1:$HOST_PORT:$CONTAINER_PORT" "$IMAGE" 2>"$WORK/run.log") \
+# The image serves with --auth tokens: it is given its admin token as a
+# deployment would, from the environment.
+TOKEN=telar_admin_$(od -An -tx1 -N32 /dev/urandom | tr -d ' \n')
+CID=$(podman run -d --read-only -e TELAR_ADMIN_TOKEN="$TOKEN" \
+    -p "127.0.0.1:$HOST_PORT:$CONTAINER_PORT" "$IMAGE" 2>"$WORK/run.log") \
     || { cat "$WORK/run.log"; die "the container did not start"; }
 cleanup() { podman rm -f -t 0 "$CID" >/dev/null 2>&1 || true; }
 trap cleanup EXIT
@@ -128,8 +132,13 @@ echo "answers /healthz, runs as uid $uid"
 podman healthcheck run "$CID" >/dev/null 2>&1 || die "its HEALTHCHECK failed"
 echo "HEALTHCHECK passes"
 
-step "a session created over REST streams frames out of the container"
-"$VENV/bin/python" scripts/stream_check.py "$base" 5 || { podman logs "$CID"; die "no frames streamed"; }
+step "without a token the API answers 401; with it a session streams frames"
+status=$(curl -s -o /dev/null -w '%{http_code}' "$base/api/v1/sessions")
+[ "$status" = 401 ] || die "GET /api/v1/sessions without a token answered $status, not 401"
+echo "no token: 401"
+TELAR_TOKEN="$TOKEN" "$VENV/bin/python" scripts/stream_check.py "$base" 5 \
+    || { podman logs "$CID"; die "no frames streamed"; }
+! podman logs "$CID" 2>&1 | grep -qF "${TOKEN#telar_admin_}" || die "the token is in the container's log"
 
 step "SIGTERM with the session running: exit code 0 within 5 s"
 stop_start=$(date +%s%N)

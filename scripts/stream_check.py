@@ -1,13 +1,17 @@
 """Create a session on a running telar server and read frames from its stream.
 
-    python3 scripts/stream_check.py http://127.0.0.1:18090 [FRAMES]
+    TELAR_TOKEN=... python3 scripts/stream_check.py http://127.0.0.1:18090 [FRAMES]
 
-Exits 0 once FRAMES (default 5) binary frames have arrived whose header is
-right (magic "TLRF", version 1, 64 particles) and whose steps increase;
-otherwise says what was wrong and exits 1. Needs the `websockets` package.
+With TELAR_TOKEN set (a server with --auth tokens) the requests carry it
+as a bearer token, and the stream is opened with a ticket, as a browser
+does. Exits 0 once FRAMES (default 5) binary frames have arrived whose
+header is right (magic "TLRF", version 1, 64 particles) and whose steps
+increase; otherwise says what was wrong and exits 1. Needs the
+`websockets` package.
 """
 
 import json
+import os
 import struct
 import sys
 import urllib.request
@@ -37,17 +41,25 @@ def fail(msg):
 def main():
     base = sys.argv[1].rstrip("/")
     want = int(sys.argv[2]) if len(sys.argv) > 2 else 5
-    req = urllib.request.Request(
-        f"{base}/api/v1/sessions",
-        data=json.dumps(SPEC).encode(),
-        headers={"Content-Type": "application/json"},
-        method="POST",
-    )
-    with urllib.request.urlopen(req, timeout=10) as r:
-        if r.status != 201:
-            fail(f"POST /api/v1/sessions answered {r.status}")
-        session = json.load(r)
-    ws_url = base.replace("http://", "ws://", 1) + session["stream"]
+    token = os.environ.get("TELAR_TOKEN")
+    headers = {"Content-Type": "application/json"}
+    if token:
+        headers["Authorization"] = f"Bearer {token}"
+
+    def post(path, body):
+        req = urllib.request.Request(
+            f"{base}{path}", data=json.dumps(body).encode(), headers=headers, method="POST"
+        )
+        with urllib.request.urlopen(req, timeout=10) as r:
+            if r.status != 201:
+                fail(f"POST {path} answered {r.status}")
+            return json.load(r)
+
+    session = post("/api/v1/sessions", SPEC)
+    stream = session["stream"]
+    if token:
+        stream = post(f"/api/v1/sessions/{session['id']}/ticket", {})["stream"]
+    ws_url = base.replace("http://", "ws://", 1) + stream
     steps = []
     with connect(ws_url, open_timeout=10) as ws:
         while len(steps) < want:

@@ -76,6 +76,16 @@ spec:
               value: /data
             - name: TELAR_MAX_SESSIONS
               value: "32"
+            # API tokens are required; the admin token comes from a Secret:
+            #   kubectl create secret generic telar-admin-token \
+            #     --from-literal=token=telar_admin_$(openssl rand -hex 32)
+            - name: TELAR_AUTH
+              value: tokens
+            - name: TELAR_ADMIN_TOKEN
+              valueFrom:
+                secretKeyRef:
+                  name: telar-admin-token
+                  key: token
             # A catalogue shared by every replica (optional): uncomment, with a Secret
             # holding postgres://USER:PASSWORD@HOST:5432/telar under the key url.
             # - name: TELAR_DATABASE_URL

@@ -11,13 +11,14 @@ use crate::store::{Database, StoreError};
 pub struct DataArgs {
     /// The runs' folders (`DIR/sessions/<id>/`, `DIR/studies/<id>/`) and,
     /// by default, the catalogue (`DIR/telar.db`).
-    #[arg(long, env = "TELAR_DATA_DIR", default_value = "data")]
+    #[arg(long, global = true, env = "TELAR_DATA_DIR", default_value = "data")]
     pub data_dir: PathBuf,
     /// The run catalogue: empty for SQLite in the data directory,
     /// `sqlite:PATH`, or `postgres://USER:PASSWORD@HOST:PORT/DB` for one
     /// that replicas share. Its value is never printed.
     #[arg(
         long,
+        global = true,
         env = "TELAR_DATABASE_URL",
         default_value = "",
         hide_env_values = true,

@@ -122,6 +122,9 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
         retention: Default::default(),
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
+        auth: Default::default(),
+        admin_token: None,
+        rate_limit: 0,
         replica: Default::default(),
     };
     let (state, _shutdown) = AppState::new(&config)?;
@@ -133,14 +136,17 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
     let mut ids = Vec::new();
     for _ in 0..a.sessions {
         let s = registry
-            .create(CreateRequest {
-                spec: spec.clone(),
-                mode: Mode::Realtime,
-                speed: 1.0,
-                fps: a.fps,
-                record: false,
-                threads: 1,
-            })
+            .create(
+                CreateRequest {
+                    spec: spec.clone(),
+                    mode: Mode::Realtime,
+                    speed: 1.0,
+                    fps: a.fps,
+                    record: false,
+                    threads: 1,
+                },
+                &crate::store::Principal::anyone(),
+            )
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         ids.push(s.id.clone());
     }

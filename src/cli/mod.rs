@@ -1,5 +1,5 @@
 //! The `telar` command line: `serve`, `run`, `equilibrium`, `validate`,
-//! `study`, `replay`, `bench`.
+//! `study`, `replay`, `token`, `bench`.
 
 mod bench_command;
 mod bench_workload;
@@ -11,6 +11,7 @@ mod replay_command;
 mod run_command;
 mod serve_command;
 mod study_command;
+mod token_command;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -47,8 +48,10 @@ pub enum LogFormat {
 pub fn init_tracing(format: LogFormat, default_level: &str) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_level));
+    use std::io::IsTerminal;
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr);
     match format {
         LogFormat::Text => builder.init(),
@@ -107,6 +110,8 @@ pub enum Command {
     /// Run a session of a data directory again from its log, checking
     /// every frame's state hash against the original's.
     Replay(replay_command::ReplayArgs),
+    /// The API tokens of `telar serve --auth tokens`: create, list, revoke.
+    Token(token_command::TokenArgs),
     /// Check a spec and print what it describes, or what is wrong with it.
     Validate {
         /// The cloth spec (JSON).
@@ -164,6 +169,7 @@ pub fn main(cli: Cli) -> ExitCode {
         Command::Validate { spec } => run_command::validate(&spec),
         Command::Study(args) => study_command::study(args),
         Command::Replay(args) => replay_command::replay(args),
+        Command::Token(args) => token_command::token(args),
         Command::Bench {
             sizes,
             threads,

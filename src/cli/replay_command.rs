@@ -55,15 +55,19 @@ fn run(a: &ReplayArgs) -> anyhow::Result<bool> {
         store,
     );
     let start = Instant::now();
-    let session = registry.replay(ReplayRequest {
-        replay: a.id.clone(),
-        mode: Some(if a.realtime {
-            Mode::Realtime
-        } else {
-            Mode::Batch
-        }),
-        threads: a.threads,
-    })?;
+    // Local: the data directory's owner may replay any session in it.
+    let session = registry.replay(
+        ReplayRequest {
+            replay: a.id.clone(),
+            mode: Some(if a.realtime {
+                Mode::Realtime
+            } else {
+                Mode::Batch
+            }),
+            threads: a.threads,
+        },
+        &crate::store::Principal::anyone(),
+    )?;
     let live = loop {
         let live = session.live();
         if live.status.is_final() {

@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use clap::Args;
 
+use crate::server::auth::{AuthMode, Secret};
 use crate::server::{ReplicaConfig, ServerConfig, serve as run_server};
 use crate::session::Limits;
 use crate::session::checkpoints::CheckpointPolicy;
@@ -105,6 +106,21 @@ pub struct ServeArgs {
     /// session that lives elsewhere.
     #[arg(long, env = "TELAR_PEERS", value_delimiter = ',')]
     pub peers: Vec<String>,
+    /// Who may use the API: `none` (anyone who reaches the server: only on
+    /// a loopback address, unless --insecure-no-auth) or `tokens`
+    /// (`Authorization: Bearer`, tokens from `telar token create`, or the
+    /// admin token in the environment variable TELAR_ADMIN_TOKEN).
+    #[arg(long, env = "TELAR_AUTH", value_enum, default_value = "none")]
+    pub auth: AuthMode,
+    /// Serve without auth on an address other than loopback: anyone who
+    /// reaches it may run, read and delete every run.
+    #[arg(long, env = "TELAR_INSECURE_NO_AUTH")]
+    pub insecure_no_auth: bool,
+    /// REST requests a second allowed each client address and each token,
+    /// with bursts of twice that (past it: 429 with Retry-After); 0 for no
+    /// limit. Default: 50 with --auth tokens, none without.
+    #[arg(long, env = "TELAR_RATE_LIMIT", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    pub rate_limit: Option<u32>,
     /// Seconds a WebSocket client's socket may take to accept a message
     /// (and to answer a ping) before the client is closed with 1008.
     #[arg(long, env = "TELAR_WS_SEND_TIMEOUT", default_value_t = Limits::default().ws_send_timeout.as_secs(), value_parser = clap::value_parser!(u64).range(1..=MAX_WS_SECONDS))]
@@ -125,10 +141,47 @@ pub struct ServeArgs {
     pub checkpoints_kept: usize,
 }
 
+/// `--rate-limit` with `--auth tokens` when not given.
+pub const DEFAULT_RATE_LIMIT: u32 = 50;
+
 /// The most `--ws-send-timeout` and `--ws-ping-interval` take: a day.
 const MAX_WS_SECONDS: u64 = 86_400;
 
+/// Whether serving `addr` with `auth` is allowed; the refusal says how to
+/// set tokens.
+pub fn check_exposure(addr: SocketAddr, auth: AuthMode, insecure: bool) -> Result<(), String> {
+    if auth == AuthMode::None && !addr.ip().is_loopback() && !insecure {
+        return Err(format!(
+            "refusing to serve on {addr} without auth: anyone who can reach it could run, read \
+             and delete every run. Give --auth tokens (TELAR_AUTH=tokens) and make a token with \
+             `telar token create --name NAME` (on the same --data-dir or --database), or set \
+             TELAR_ADMIN_TOKEN=telar_admin_$(openssl rand -hex 32); or bind 127.0.0.1; or give \
+             --insecure-no-auth to serve openly anyway"
+        ));
+    }
+    Ok(())
+}
+
 pub fn serve(a: ServeArgs) -> ExitCode {
+    if let Err(e) = check_exposure(a.addr, a.auth, a.insecure_no_auth) {
+        eprintln!("telar serve: {e}");
+        return ExitCode::from(2);
+    }
+    if a.auth == AuthMode::None && !a.addr.ip().is_loopback() {
+        tracing::warn!(
+            addr = %a.addr,
+            "serving without auth (--insecure-no-auth): anyone who reaches this address may do anything"
+        );
+    }
+    // From the environment only, never a flag (a flag shows in `ps`).
+    let admin_token = std::env::var("TELAR_ADMIN_TOKEN")
+        .ok()
+        .filter(|t| !t.is_empty())
+        .map(Secret);
+    if admin_token.is_some() && a.auth == AuthMode::None {
+        eprintln!("telar serve: TELAR_ADMIN_TOKEN is set but --auth is none; give --auth tokens");
+        return ExitCode::from(2);
+    }
     let database = match a.data.database() {
         Ok(d) => d,
         Err(e) => {
@@ -179,6 +232,12 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             advertise_url: a.advertise_url.map(|u| u.trim_end_matches('/').to_string()),
             peers: a.peers,
         },
+        auth: a.auth,
+        admin_token,
+        rate_limit: a.rate_limit.unwrap_or(match a.auth {
+            AuthMode::Tokens => DEFAULT_RATE_LIMIT,
+            AuthMode::None => 0,
+        }),
     };
     if let Err(e) = config.replica.validate() {
         eprintln!("telar serve: {e}");

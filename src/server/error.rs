@@ -78,6 +78,12 @@ impl From<SessionError> for ApiError {
                 "limit_reached",
                 e.to_string(),
             ),
+            SessionError::Quota { quota, .. } => ApiError::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "quota_exceeded",
+                e.to_string(),
+            )
+            .with_field(*quota),
             SessionError::NoCheckpoint(_) => {
                 ApiError::new(StatusCode::CONFLICT, "no_checkpoint", e.to_string())
             }

@@ -10,6 +10,8 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::task::{Context, Poll};
 use std::time::Duration;
 
+use std::net::SocketAddr;
+
 use axum::Router;
 use hyper::rt::{Read, ReadBufCursor, Write};
 use hyper_util::rt::{TokioIo, TokioTimer};
@@ -17,6 +19,11 @@ use hyper_util::service::TowerToHyperService;
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
 use tokio::task::JoinSet;
+use tower::ServiceExt;
+
+/// The address a request's connection came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Peer(pub SocketAddr);
 
 /// How connections are held.
 #[derive(Debug, Clone, Copy)]
@@ -62,8 +69,8 @@ pub async fn serve_connections(
             () = stopped(&mut shutdown) => break,
             Some(_) = connections.join_next(), if !connections.is_empty() => {}
             accepted = listener.accept() => {
-                let stream = match accepted {
-                    Ok((stream, _)) => stream,
+                let (stream, peer) = match accepted {
+                    Ok(accepted) => accepted,
                     Err(e) => {
                         // Out of file descriptors, most often: let some close.
                         tracing::warn!(error = %e, "cannot accept a connection");
@@ -79,7 +86,7 @@ pub async fn serve_connections(
                 };
                 let _ = stream.set_nodelay(true);
                 let io = Counted::new(stream, place, Arc::clone(&stats));
-                connections.spawn(connection(io, router.clone(), limits, shutdown.clone()));
+                connections.spawn(connection(io, peer, router.clone(), limits, shutdown.clone()));
             }
         }
     }
@@ -94,6 +101,7 @@ pub async fn serve_connections(
 /// in progress and closes).
 async fn connection(
     io: Counted,
+    peer: SocketAddr,
     router: Router,
     limits: ConnectionLimits,
     mut shutdown: watch::Receiver<bool>,
@@ -102,8 +110,15 @@ async fn connection(
     http.timer(TokioTimer::new())
         .header_read_timeout(limits.header_timeout)
         .keep_alive(true);
+    // Each request knows the address it came from (rate limits).
+    let service = tower::service_fn(
+        move |mut req: axum::extract::Request<hyper::body::Incoming>| {
+            req.extensions_mut().insert(Peer(peer));
+            router.clone().oneshot(req)
+        },
+    );
     let conn = http
-        .serve_connection(io, TowerToHyperService::new(router))
+        .serve_connection(io, TowerToHyperService::new(service))
         .with_upgrades();
     tokio::pin!(conn);
     tokio::select! {

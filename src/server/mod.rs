@@ -3,6 +3,7 @@
 //! session workers through `session`.
 
 mod assets;
+pub mod auth;
 mod equilibrium_route;
 mod error;
 mod file_download;
@@ -53,6 +54,12 @@ pub struct ServerConfig {
     pub allowed_hosts: Vec<String>,
     /// This replica's name and address, and where its peers are.
     pub replica: ReplicaConfig,
+    /// Whether requests need a token (`--auth`).
+    pub auth: auth::AuthMode,
+    /// `TELAR_ADMIN_TOKEN`, kept (hashed) as the admin token at start.
+    pub admin_token: Option<auth::Secret>,
+    /// Requests a second per address and per token (0: no limit).
+    pub rate_limit: u32,
 }
 
 /// What every handler can reach.
@@ -75,6 +82,12 @@ pub struct AppState {
     pub connections: Arc<listen::ConnectionStats>,
     /// Turns true when the server begins to shut down.
     pub shutdown: watch::Receiver<bool>,
+    /// Whether requests need a token.
+    pub auth: auth::AuthMode,
+    /// Single-use stream tickets.
+    pub tickets: Arc<auth::Tickets>,
+    /// Per address and per token, if on.
+    pub rate_limits: Option<Arc<auth::RateLimits>>,
 }
 
 impl AppState {
@@ -113,6 +126,9 @@ impl AppState {
             )),
             connections: Arc::new(listen::ConnectionStats::default()),
             shutdown: rx,
+            auth: config.auth,
+            tickets: Arc::new(auth::Tickets::default()),
+            rate_limits: auth::RateLimits::new(config.rate_limit).map(Arc::new),
         };
         Ok((state, tx))
     }
@@ -124,15 +140,39 @@ pub fn app(state: AppState) -> Router {
     routes::router()
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
+            auth::authenticate,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
             replica::route_to_owner,
         ))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             guard::guard,
         ))
+        .layer(axum::middleware::from_fn(access_log))
         .layer(DefaultBodyLimit::max(limit))
         .layer(axum::Extension(json_body::BodyLimit(limit)))
         .with_state(state)
+}
+
+/// Middleware: one debug line per request: method, path, status, time.
+/// Never the query string (a stream's ticket travels there) nor a header.
+async fn access_log(
+    req: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    let (method, path) = (req.method().clone(), req.uri().path().to_string());
+    let start = std::time::Instant::now();
+    let response = next.run(req).await;
+    tracing::debug!(
+        %method,
+        %path,
+        status = response.status().as_u16(),
+        ms = start.elapsed().as_secs_f64() * 1e3,
+        "request"
+    );
+    response
 }
 
 /// Serve `state`'s app on `listener` with its connection limits until its
@@ -181,6 +221,9 @@ async fn reap_idle(state: AppState, retention: Retention, data_dir: PathBuf) {
         tick.tick().await;
         if round % 12 == 11 {
             announce(&state).await;
+            if let Some(l) = &state.rate_limits {
+                l.shrink();
+            }
         }
         // Retention once a minute (and before serving, in `serve`).
         if round % 12 == 11 && !retention.is_unbounded() {
@@ -223,6 +266,18 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let local = listener.local_addr()?;
     let (state, shutdown_tx) = AppState::new(&config)?;
+    if let Some(token) = &config.admin_token {
+        state
+            .store
+            .put_admin_token(&token.0)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        tracing::info!("the admin token of TELAR_ADMIN_TOKEN is accepted");
+    }
+    if config.auth == auth::AuthMode::Tokens && state.store.tokens()?.is_empty() {
+        tracing::warn!(
+            "--auth tokens and no token yet: make one with `telar token create --name NAME`"
+        );
+    }
     let replica = config.replica.name.clone().unwrap_or_default();
     let interrupted = crate::session::recovery::recover(&state.store, &config.data_dir, &replica)?;
     let resumed = state.studies.resume(&interrupted);

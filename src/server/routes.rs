@@ -15,6 +15,7 @@ use axum::routing::{MethodRouter, delete, get, post, put};
 use serde::Serialize;
 use serde_json::{Value, json};
 
+use super::auth::Who;
 use super::json_body::{ApiJson, body_text, parse_body};
 use super::offload::blocking;
 use super::replica::ReplicaView;
@@ -56,6 +57,7 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
         ),
         ("get", "/api/v1/sessions/{id}/frame", get(frame)),
         ("post", "/api/v1/sessions/{id}/fork", post(fork_session)),
+        ("post", "/api/v1/sessions/{id}/ticket", post(ticket)),
         (
             "post",
             "/api/v1/sessions/{id}/restore",
@@ -305,11 +307,12 @@ async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
     ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
 }
 
-async fn list_sessions(State(state): State<AppState>) -> Json<Value> {
+async fn list_sessions(State(state): State<AppState>, Who(who): Who) -> Json<Value> {
     let v: Vec<SessionView> = state
         .registry
         .list()
         .iter()
+        .filter(|s| who.may_see(&s.owner))
         .map(|s| view(&state, s))
         .collect();
     Json(json!({ "sessions": v }))
@@ -318,6 +321,7 @@ async fn list_sessions(State(state): State<AppState>) -> Json<Value> {
 /// A new session from a spec, or (`{"replay": ID}`) a replay of one.
 async fn create_session(
     State(state): State<AppState>,
+    Who(who): Who,
     req: axum::extract::Request,
 ) -> Result<(StatusCode, Json<SessionView>), ApiError> {
     let text = body_text(req, &state).await?;
@@ -325,10 +329,10 @@ async fn create_session(
     let registry = Arc::clone(&state.registry);
     let s = if is_replay {
         let req: ReplayRequest = parse_body(&text)?;
-        blocking(move || registry.replay(req)).await??
+        blocking(move || registry.replay(req, &who)).await??
     } else {
         let req: CreateRequest = parse_body(&text)?;
-        blocking(move || registry.create(req)).await??
+        blocking(move || registry.create(req, &who)).await??
     };
     Ok((StatusCode::CREATED, Json(view(&state, &s))))
 }
@@ -337,10 +341,11 @@ async fn create_session(
 async fn fork_session(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    Who(who): Who,
     ApiJson(req): ApiJson<ForkRequest>,
 ) -> Result<(StatusCode, Json<SessionView>), ApiError> {
     let registry = Arc::clone(&state.registry);
-    let s = blocking(move || registry.fork(&id, req)).await??;
+    let s = blocking(move || registry.fork(&id, req, &who)).await??;
     Ok((StatusCode::CREATED, Json(view(&state, &s))))
 }
 
@@ -348,11 +353,30 @@ async fn fork_session(
 async fn restore_session(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    Who(who): Who,
     ApiJson(req): ApiJson<RestoreRequest>,
 ) -> Result<(StatusCode, Json<SessionView>), ApiError> {
     let registry = Arc::clone(&state.registry);
-    let s = blocking(move || registry.restore(&id, req)).await??;
+    let s = blocking(move || registry.restore(&id, req, &who)).await??;
     Ok((StatusCode::CREATED, Json(view(&state, &s))))
+}
+
+/// A single-use ticket to open session `id`'s stream from a browser.
+async fn ticket(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    Who(who): Who,
+) -> Result<(StatusCode, Json<Value>), ApiError> {
+    let s = session(&state, &id)?;
+    let ticket = state.tickets.issue(&s.id, &who)?;
+    Ok((
+        StatusCode::CREATED,
+        Json(json!({
+            "ticket": ticket,
+            "expires_in": super::auth::TICKET_LIFETIME.as_secs(),
+            "stream": format!("/api/v1/sessions/{}/stream?ticket={ticket}", s.id),
+        })),
+    ))
 }
 
 async fn get_session(

@@ -11,6 +11,7 @@ use axum::http::StatusCode;
 use axum::response::Response;
 use serde_json::{Value, json};
 
+use super::auth::Who;
 use super::offload::blocking;
 use super::{ApiError, AppState};
 use crate::io::timestamp;
@@ -172,9 +173,14 @@ fn view(state: &AppState, r: &RunRecord, full: bool) -> Value {
 
 pub async fn list(
     State(state): State<AppState>,
+    Who(who): Who,
     Query(q): Query<BTreeMap<String, String>>,
 ) -> Result<Json<Value>, ApiError> {
-    let (query, limit) = parse_query(&q)?;
+    let (mut query, limit) = parse_query(&q)?;
+    // One's own runs only (an admin's: everyone's).
+    if !who.admin {
+        query.owner = Some(who.owner.clone());
+    }
     let store = Arc::clone(&state.store);
     let mut rows = blocking(move || store.list(&query))
         .await?

@@ -17,6 +17,7 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use serde_json::{Value, json};
 
+use super::auth::Who;
 use super::json_body::{body_text, parse_body_allowing};
 use super::{ApiError, AppState};
 use crate::session::study_jobs::{CANCEL_WAIT, CreateStudy, End, Study, StudyError, StudyStatus};
@@ -34,6 +35,10 @@ impl From<StudyError> for ApiError {
                     .with_field(field)
             }
             StudyError::InvalidSpec { error, prefix } => ApiError::invalid_spec(&error, prefix),
+            StudyError::Quota { quota, message } => {
+                ApiError::new(StatusCode::TOO_MANY_REQUESTS, "quota_exceeded", message)
+                    .with_field(quota)
+            }
             StudyError::LimitReached(message) => {
                 ApiError::new(StatusCode::TOO_MANY_REQUESTS, "limit_reached", message)
             }
@@ -151,16 +156,26 @@ pub fn counts(state: &AppState) -> Vec<(&'static str, usize)> {
     .collect()
 }
 
-pub async fn list(State(state): State<AppState>) -> Json<Value> {
-    let v: Vec<StudyView> = state.studies.list().iter().map(|s| view(s)).collect();
+pub async fn list(State(state): State<AppState>, Who(who): Who) -> Json<Value> {
+    let v: Vec<StudyView> = state
+        .studies
+        .list()
+        .iter()
+        .filter(|s| who.may_see(&s.owner))
+        .map(|s| view(s))
+        .collect();
     Json(json!({ "studies": v }))
 }
 
-pub async fn create(State(state): State<AppState>, req: Request) -> Result<Response, ApiError> {
+pub async fn create(
+    State(state): State<AppState>,
+    Who(who): Who,
+    req: Request,
+) -> Result<Response, ApiError> {
     let text = body_text(req, &state).await?;
     let body: CreateStudy = parse_body_allowing(&text, &["spec.vary"])?;
     let studies = Arc::clone(&state.studies);
-    let s = super::offload::blocking(move || studies.create(body)).await??;
+    let s = super::offload::blocking(move || studies.create(body, &who)).await??;
     let location = format!("/api/v1/studies/{}", s.id);
     Ok((
         StatusCode::CREATED,

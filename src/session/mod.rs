@@ -30,7 +30,69 @@ use tokio::sync::{broadcast, oneshot, watch};
 pub use frame::{Event, Frame, Status, hex as frame_hash};
 
 use crate::cloth::{ClothSpec, Observables, Params, Simulation, SpecError};
-use crate::store::{RunKind, RunRecord, Store};
+use crate::store::{Principal, RunKind, RunQuery, RunRecord, Store};
+
+/// `who`'s `max_stored_bytes` quota against what its runs on `replica`
+/// keep under `data_dir`.
+pub fn check_stored(
+    store: &Store,
+    data_dir: &Path,
+    replica: &str,
+    who: &Principal,
+) -> Result<(), SessionError> {
+    let Some(max) = who.quotas.max_stored_bytes else {
+        return Ok(());
+    };
+    let stored = stored_bytes(store, data_dir, replica, &who.owner)?;
+    if stored >= max {
+        return Err(SessionError::Quota {
+            quota: "max_stored_bytes",
+            message: format!(
+                "this token's runs keep {stored} bytes here, its quota max_stored_bytes = {max}; \
+                 delete some runs first"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Bytes of the files that `owner`'s runs on `replica` keep under
+/// `data_dir` (for its `max_stored_bytes` quota).
+fn stored_bytes(
+    store: &Store,
+    data_dir: &Path,
+    replica: &str,
+    owner: &str,
+) -> Result<u64, SessionError> {
+    let q = RunQuery {
+        owner: Some(owner.to_string()),
+        replica: Some(replica.to_string()),
+        limit: 100_000,
+        ..RunQuery::default()
+    };
+    let rows = store
+        .list(&q)
+        .map_err(|e| SessionError::Store(e.to_string()))?;
+    let mut total = 0;
+    for dir in rows.iter().filter_map(|r| r.dir.as_ref()) {
+        total += folder_bytes(&data_dir.join(dir));
+    }
+    Ok(total)
+}
+
+fn folder_bytes(dir: &Path) -> u64 {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .map(|e| match e.metadata() {
+            Ok(m) if m.is_dir() => folder_bytes(&e.path()),
+            Ok(m) => m.len(),
+            Err(_) => 0,
+        })
+        .sum()
+}
 
 /// Server limits. Every one is a command-line flag and an environment
 /// variable of `telar serve`.
@@ -306,6 +368,12 @@ pub enum SessionError {
     /// A restore found nothing to restore.
     #[error("{0}")]
     NoCheckpoint(String),
+    /// One of the token's quotas (named) would be passed.
+    #[error("{message}")]
+    Quota {
+        quota: &'static str,
+        message: String,
+    },
 }
 
 /// How a session starts, beyond its request: the state (a snapshot; none:
@@ -320,6 +388,8 @@ struct Launch {
     unpaced: bool,
     script: worker::Script,
     start: Option<Vec<u8>>,
+    /// Who asks.
+    who: Option<Principal>,
 }
 
 pub(crate) struct Command {
@@ -375,6 +445,8 @@ pub struct Session {
     pub fork_from_step: Option<u64>,
     /// The session whose checkpoint it was restored from, and the step.
     pub restore_of: Option<(String, u64)>,
+    /// The id of the token that made it (empty without auth).
+    pub owner: String,
     commands: SyncSender<Command>,
     frames: watch::Receiver<Option<Arc<Frame>>>,
     events: broadcast::Sender<Event>,
@@ -519,8 +591,35 @@ impl Registry {
 
     /// Validate a request against the spec rules and the limits, then
     /// start its worker.
-    pub fn create(&self, req: CreateRequest) -> Result<Arc<Session>, SessionError> {
-        self.launch(req, Launch::default())
+    pub fn create(
+        &self,
+        req: CreateRequest,
+        who: &Principal,
+    ) -> Result<Arc<Session>, SessionError> {
+        let how = Launch {
+            who: Some(who.clone()),
+            ..Launch::default()
+        };
+        self.launch(req, how)
+    }
+
+    /// That `who` may see session `id` (its catalogue row's owner), or the
+    /// answer for one that does not exist.
+    fn owned(&self, id: &str, who: &Principal) -> Result<(), SessionError> {
+        let owner = match self.get(id) {
+            Some(s) => Some(s.owner.clone()),
+            None => self
+                .store
+                .get(id)
+                .map_err(|e| SessionError::Store(e.to_string()))?
+                .map(|r| r.owner),
+        };
+        match owner {
+            Some(o) if !who.may_see(&o) => Err(SessionError::NotFound(format!(
+                "no session {id} with a log on this server"
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// Session `id`'s folder, if `id` can be one.
@@ -572,7 +671,12 @@ impl Registry {
     /// from), its controls at their steps and frames, each frame's state
     /// hash compared with the original's; it ends with the original's last
     /// frame.
-    pub fn replay(&self, req: ReplayRequest) -> Result<Arc<Session>, SessionError> {
+    pub fn replay(
+        &self,
+        req: ReplayRequest,
+        who: &Principal,
+    ) -> Result<Arc<Session>, SessionError> {
+        self.owned(&req.replay, who)?;
         let log = self.original(&req.replay, "replay")?;
         let o = log.request;
         let unpaced = match (o.mode, req.mode) {
@@ -606,6 +710,7 @@ impl Registry {
             unpaced,
             script,
             start,
+            who: Some(who.clone()),
             ..Launch::default()
         };
         self.launch(create, launch)
@@ -615,7 +720,13 @@ impl Registry {
     /// checkpoint before that frame (or the state it started from), its
     /// controls from there up to that frame, stepped unseen, then a live
     /// session of its own whose first frame is the original's at that step.
-    pub fn fork(&self, id: &str, req: ForkRequest) -> Result<Arc<Session>, SessionError> {
+    pub fn fork(
+        &self,
+        id: &str,
+        req: ForkRequest,
+        who: &Principal,
+    ) -> Result<Arc<Session>, SessionError> {
+        self.owned(id, who)?;
         let log = self.original(id, "id")?;
         let Some(k) = log.frames.iter().position(|f| f.step == req.at_step) else {
             let steps: Vec<String> = log
@@ -682,6 +793,7 @@ impl Registry {
             fork_of_from: Some(from),
             script,
             start,
+            who: Some(who.clone()),
             ..Launch::default()
         };
         self.launch(create, launch)
@@ -690,7 +802,13 @@ impl Registry {
     /// A new live session from session `id`'s newest checkpoint that reads
     /// (the one its worker wrote last: periodically, or when it stopped),
     /// for a session that was interrupted, stopped, or is still running.
-    pub fn restore(&self, id: &str, req: RestoreRequest) -> Result<Arc<Session>, SessionError> {
+    pub fn restore(
+        &self,
+        id: &str,
+        req: RestoreRequest,
+        who: &Principal,
+    ) -> Result<Arc<Session>, SessionError> {
+        self.owned(id, who)?;
         let log = self.original(id, "id")?;
         let o = log.request;
         let folder = self.folder_of(id, "id")?;
@@ -727,6 +845,7 @@ impl Registry {
         let launch = Launch {
             restore_of: Some((id.to_string(), header.step)),
             start: Some(body),
+            who: Some(who.clone()),
             ..Launch::default()
         };
         self.launch(create, launch)
@@ -805,7 +924,34 @@ impl Registry {
                 self.limits.max_total_particles
             )));
         }
+        let who = how.who.clone().unwrap_or_else(Principal::anyone);
+        let own: Vec<&Arc<Session>> = sessions.values().filter(|s| s.owner == who.owner).collect();
+        let q = who.quotas;
+        if let Some(max) = q.max_sessions
+            && own.len() as u64 >= max
+        {
+            return Err(SessionError::Quota {
+                quota: "max_sessions",
+                message: format!(
+                    "this token has {} sessions, its quota max_sessions = {max}; delete one first",
+                    own.len()
+                ),
+            });
+        }
+        let mine: usize = own.iter().map(|s| s.particles()).sum();
+        if let Some(max) = q.max_particles
+            && (mine + n) as u64 > max
+        {
+            return Err(SessionError::Quota {
+                quota: "max_particles",
+                message: format!(
+                    "this token's sessions hold {mine} particles and this one adds {n}, over its \
+                     quota max_particles = {max}"
+                ),
+            });
+        }
         drop(sessions);
+        check_stored(&self.store, &self.data_dir, &self.replica, &who)?;
         let row = RunRecord::started(
             &id,
             RunKind::Session,
@@ -814,7 +960,8 @@ impl Registry {
             serde_json::to_value(&req.spec).unwrap_or_default(),
             &self.replica,
             Some(format!("sessions/{id}")),
-        );
+        )
+        .owned_by(&who.owner);
         self.store
             .insert(&row)
             .map_err(|e| SessionError::Store(e.to_string()))?;
@@ -841,6 +988,7 @@ impl Registry {
             logged,
             script: how.script,
             checkpoints: self.limits.checkpoints,
+            owner: who.owner.clone(),
         });
         lock(&self.sessions).insert(id, Arc::clone(&session));
         self.counters

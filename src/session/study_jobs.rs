@@ -23,7 +23,7 @@ use serde_json::json;
 
 use crate::cloth::SpecError;
 use crate::io::timestamp;
-use crate::store::{RunEnd, RunKind, RunQuery, RunRecord, Store};
+use crate::store::{Principal, RunEnd, RunKind, RunQuery, RunRecord, Store};
 use crate::study::runs_file::{self, RunsFile};
 use crate::study::{self, BUILTINS, Outcome, Plan, Progress, RunResult, Scale, Source, StudySpec};
 
@@ -81,6 +81,11 @@ pub enum StudyError {
     LimitReached(String),
     /// The server is shutting down.
     ShuttingDown,
+    /// One of the token's quotas (named) would be passed.
+    Quota {
+        quota: &'static str,
+        message: String,
+    },
     /// The run store failed (the study was not started).
     Store(String),
 }
@@ -90,7 +95,8 @@ impl std::fmt::Display for StudyError {
         match self {
             StudyError::InvalidBody { message, .. }
             | StudyError::InvalidValue { message, .. }
-            | StudyError::LimitReached(message) => f.write_str(message),
+            | StudyError::LimitReached(message)
+            | StudyError::Quota { message, .. } => f.write_str(message),
             StudyError::InvalidSpec { error, .. } => write!(f, "the study does not check: {error}"),
             StudyError::ShuttingDown => f.write_str("the server is shutting down"),
             StudyError::Store(e) => write!(f, "the run store: {e}"),
@@ -167,6 +173,8 @@ pub struct Study {
     store: Arc<Store>,
     /// Stopped by the server's shutdown: left `interrupted`, to resume.
     interrupting: AtomicBool,
+    /// The id of the token that made it (empty without auth).
+    pub owner: String,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -346,9 +354,14 @@ impl StudyRegistry {
     }
 
     /// Check a request in full (name, spec, limits), then start the study.
-    pub fn create(&self, req: CreateStudy) -> Result<Arc<Study>, StudyError> {
+    pub fn create(&self, req: CreateStudy, who: &Principal) -> Result<Arc<Study>, StudyError> {
         let asked = serde_json::to_vec_pretty(&req).unwrap_or_default();
         let (source, plan, command) = check(req, self.max_runs, self.max_particles)?;
+        let data_dir = self.dir.parent().unwrap_or(&self.dir);
+        super::check_stored(&self.store, data_dir, &self.replica, who).map_err(|e| match e {
+            super::SessionError::Quota { quota, message } => StudyError::Quota { quota, message },
+            other => StudyError::Store(other.to_string()),
+        })?;
         if self.shutting_down.load(Ordering::Acquire) {
             return Err(StudyError::ShuttingDown);
         }
@@ -373,6 +386,20 @@ impl StudyRegistry {
                          (--max-studies-running); wait for one to end or delete it"
                 )));
             }
+            let mine = studies
+                .iter()
+                .filter(|s| s.owner == who.owner && s.status() == StudyStatus::Running)
+                .count();
+            if let Some(max) = who.quotas.max_studies
+                && mine as u64 >= max
+            {
+                return Err(StudyError::Quota {
+                    quota: "max_studies",
+                    message: format!(
+                        "this token has {mine} studies running, its quota max_studies = {max}"
+                    ),
+                });
+            }
             if studies.len() < self.max_kept {
                 None
             } else {
@@ -390,15 +417,18 @@ impl StudyRegistry {
             }
         };
         self.store
-            .insert(&RunRecord::started(
-                &id,
-                RunKind::Study,
-                None,
-                &plan.spec.name,
-                serde_json::to_value(&plan.spec).unwrap_or_default(),
-                &self.replica,
-                Some(format!("studies/{id}")),
-            ))
+            .insert(
+                &RunRecord::started(
+                    &id,
+                    RunKind::Study,
+                    None,
+                    &plan.spec.name,
+                    serde_json::to_value(&plan.spec).unwrap_or_default(),
+                    &self.replica,
+                    Some(format!("studies/{id}")),
+                )
+                .owned_by(&who.owner),
+            )
             .map_err(|e| StudyError::Store(e.to_string()))?;
         // What was asked, to resume it after a crash.
         let kept = std::fs::create_dir_all(&dir)
@@ -406,7 +436,7 @@ impl StudyRegistry {
         if let Err(e) = kept {
             tracing::error!(%id, "cannot keep the study's request (it cannot be resumed): {e}");
         }
-        let study = self.study(&id, &plan, timestamp::now());
+        let study = self.study(&id, &plan, timestamp::now(), &who.owner);
         let dropped = {
             let mut studies = lock(&self.studies);
             let dropped = to_drop
@@ -425,7 +455,7 @@ impl StudyRegistry {
     }
 
     /// The study object of a plan (not yet listed or started).
-    fn study(&self, id: &str, plan: &Plan, created: String) -> Arc<Study> {
+    fn study(&self, id: &str, plan: &Plan, created: String, owner: &str) -> Arc<Study> {
         let progress = Progress::default();
         progress.runs_total.store(plan.runs(), Ordering::Relaxed);
         Arc::new(Study {
@@ -440,6 +470,7 @@ impl StudyRegistry {
             worker: Mutex::new(None),
             store: Arc::clone(&self.store),
             interrupting: AtomicBool::new(false),
+            owner: owner.to_string(),
         })
     }
 
@@ -515,7 +546,7 @@ impl StudyRegistry {
             }
             let earlier = runs_file::read(&dir);
             tracing::info!(%id, done = earlier.len(), runs = plan.runs(), "resuming a study");
-            let study = self.study(id, &plan, row.created.clone());
+            let study = self.study(id, &plan, row.created.clone(), &row.owner);
             lock(&self.studies).push(Arc::clone(&study));
             self.spawn(&study, source, plan, command, earlier);
             resumed.push(id.clone());

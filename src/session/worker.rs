@@ -54,6 +54,8 @@ pub(super) struct Start {
     pub logged: LoggedRequest,
     pub script: Script,
     pub checkpoints: CheckpointPolicy,
+    /// The id of the token that made it.
+    pub owner: String,
 }
 
 pub(super) fn start(start: Start) -> Arc<Session> {
@@ -67,6 +69,7 @@ pub(super) fn start(start: Start) -> Arc<Session> {
         logged,
         script,
         checkpoints,
+        owner,
     } = start;
     let params = sim.params().clone();
     let recording = req.record.then(|| folder.clone());
@@ -107,6 +110,7 @@ pub(super) fn start(start: Start) -> Arc<Session> {
         fork_of: logged.fork_of.clone(),
         fork_from_step: logged.fork_from_step,
         restore_of: logged.restore_of.clone(),
+        owner,
         commands: tx,
         frames: frame_rx,
         events: event_tx.clone(),

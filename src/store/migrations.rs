@@ -38,6 +38,20 @@ pub const STEPS: &[(i64, &str)] = &[
         seen_ms BIGINT NOT NULL
     );",
     ),
+    (
+        3,
+        "CREATE TABLE tokens (
+        id TEXT PRIMARY KEY,
+        name TEXT NOT NULL,
+        hash TEXT NOT NULL,
+        admin BIGINT NOT NULL,
+        quotas TEXT NOT NULL,
+        created TEXT NOT NULL,
+        revoked TEXT
+    );
+    ALTER TABLE runs ADD COLUMN owner TEXT NOT NULL DEFAULT '';
+    CREATE INDEX runs_owner ON runs (owner, seq);",
+    ),
 ];
 
 /// Refuse a database that a newer telar has migrated past what this one

@@ -18,11 +18,13 @@ mod postgres;
 mod record;
 mod sql;
 mod sqlite;
+pub mod tokens;
 
 use std::path::{Path, PathBuf};
 
 pub use record::{RunEnd, RunKind, RunQuery, RunRecord};
 use sql::{Cell, Param, SqlBackend};
+pub use tokens::{Principal, Quotas, TokenRecord};
 
 /// What went wrong with the store.
 #[derive(Debug, thiserror::Error)]
@@ -177,8 +179,8 @@ impl Store {
         let seq = self.allocate("runs")? as i64;
         self.backend.execute(
             "INSERT INTO runs (seq, id, kind, mode, name, spec, status, created, created_ms, \
-             ended, replica, observables, files, dir, error) \
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15)",
+             ended, replica, observables, files, dir, error, owner) \
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16)",
             &[
                 Param::Int(seq),
                 Param::Text(run.id.clone()),
@@ -195,6 +197,7 @@ impl Store {
                 Param::Text(serde_json::to_string(&run.files).unwrap_or_else(|_| "[]".into())),
                 Param::OptText(run.dir.clone()),
                 Param::OptText(run.error.clone()),
+                Param::Text(run.owner.clone()),
             ],
         )?;
         Ok(())
@@ -245,6 +248,9 @@ impl Store {
         }
         if let Some(r) = &q.replica {
             add("replica = ?", Param::Text(r.clone()));
+        }
+        if let Some(o) = &q.owner {
+            add("owner = ?", Param::Text(o.clone()));
         }
         if let Some(ms) = q.since_ms {
             add("created_ms >= ?", Param::Int(ms));

@@ -68,6 +68,10 @@ pub struct RunRecord {
     pub dir: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// The id of the token that made it (`--auth tokens`; empty without
+    /// auth). Never the token itself.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub owner: String,
 }
 
 /// How a run ended.
@@ -93,12 +97,14 @@ pub struct RunQuery {
     /// Created at or after (milliseconds since 1970).
     pub since_ms: Option<i64>,
     pub before_seq: Option<i64>,
+    /// Runs of this token only.
+    pub owner: Option<String>,
     pub limit: usize,
 }
 
 /// The columns `from_row` reads, in its order.
 pub const COLUMNS: &str = "seq, id, kind, mode, name, spec, status, created, created_ms, \
-                           ended, replica, observables, files, dir, error";
+                           ended, replica, observables, files, dir, error, owner";
 
 impl RunRecord {
     /// A run starting now: `running`, no end, no files yet.
@@ -128,7 +134,14 @@ impl RunRecord {
             files: Vec::new(),
             dir,
             error: None,
+            owner: String::new(),
         }
+    }
+
+    /// The same, belonging to token `owner` (empty: no auth).
+    pub fn owned_by(mut self, owner: &str) -> Self {
+        self.owner = owner.to_string();
+        self
     }
 
     pub(super) fn from_row(row: &[Cell]) -> Result<Self, StoreError> {
@@ -180,6 +193,7 @@ impl RunRecord {
             files,
             dir: opt_text(13, "dir")?,
             error: opt_text(14, "error")?,
+            owner: text(15, "owner")?,
             id,
         })
     }

@@ -220,29 +220,50 @@ pub fn spawn_server_at(
     data: &std::path::Path,
     args: &[&str],
 ) -> (std::process::Child, String) {
+    let (child, base, _) = spawn_server_logged(addr, data, args, &[]);
+    (child, base)
+}
+
+/// What a server wrote to stderr so far, line by line.
+pub type ServerLog = std::sync::Arc<std::sync::Mutex<Vec<String>>>;
+
+/// [`spawn_server_at`] with environment variables `envs`, keeping every
+/// line the server writes to stderr.
+pub fn spawn_server_logged(
+    addr: &str,
+    data: &std::path::Path,
+    args: &[&str],
+    envs: &[(&str, &str)],
+) -> (std::process::Child, String, ServerLog) {
     use std::io::{BufRead, BufReader};
     use std::process::{Command, Stdio};
     let mut child = Command::new(env!("CARGO_BIN_EXE_telar"))
         .args(["serve", "--addr", addr, "--data-dir"])
         .arg(data)
         .args(args)
+        .envs(envs.iter().copied())
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .spawn()
         .expect("start the server");
     let stderr = child.stderr.take().expect("stderr");
     let (tx, rx) = std::sync::mpsc::channel();
+    let log = ServerLog::default();
+    let lines = std::sync::Arc::clone(&log);
     std::thread::spawn(move || {
         for line in BufReader::new(stderr).lines().map_while(Result::ok) {
             if let Some(addr) = line.strip_prefix("telar: listening on ") {
                 let _ = tx.send(addr.to_string());
+            }
+            if let Ok(mut l) = lines.lock() {
+                l.push(line);
             }
         }
     });
     let addr = rx
         .recv_timeout(std::time::Duration::from_secs(20))
         .expect("the server says where it listens");
-    (child, addr)
+    (child, addr, log)
 }
 
 /// A server on a free loopback port in this process, with its data folder
@@ -304,6 +325,9 @@ fn serve_config(
         allowed_origins: Vec::new(),
         allowed_hosts: Vec::new(),
         replica,
+        auth: Default::default(),
+        admin_token: None,
+        rate_limit: 0,
     };
     let (state, shutdown) = AppState::new(&config).expect("open the catalogue");
     tokio::spawn(serve_app(

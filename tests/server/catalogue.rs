@@ -35,6 +35,7 @@ fn record(
         files: Vec::new(),
         dir: Some(format!("sessions/{id}")),
         error: None,
+        owner: String::new(),
     }
 }
 

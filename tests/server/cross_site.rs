@@ -632,6 +632,7 @@ fn a_server_on_all_addresses_answers_ip_literals_and_named_hosts_only() {
     let s = serve(
         "0.0.0.0:0",
         &[
+            "--insecure-no-auth",
             "--replica",
             "a",
             "--advertise-url",

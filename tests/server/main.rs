@@ -6,6 +6,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod auth;
 mod bad_requests;
 mod catalogue;
 mod connections;

@@ -214,3 +214,44 @@ fn every_path_parameter_is_declared() {
         problems.join("\n")
     );
 }
+
+/// With `--auth tokens` every route under `/api/v1` but the replica's
+/// name needs the bearer token: the document says so (the scheme, the
+/// default security, `security: []` on the open routes) and gives each
+/// such operation its 401, 403 and 429.
+#[test]
+fn the_security_scheme_and_every_401_403_429_are_declared() {
+    let doc = document();
+    let scheme = &doc["components"]["securitySchemes"]["bearerAuth"];
+    assert_eq!(scheme["type"].as_str(), Some("http"), "{scheme:?}");
+    assert_eq!(scheme["scheme"].as_str(), Some("bearer"), "{scheme:?}");
+    let global = doc["security"].as_sequence().expect("a default security");
+    assert!(
+        global.iter().any(|s| s.get("bearerAuth").is_some()),
+        "{global:?}"
+    );
+    let mut missing = Vec::new();
+    for (method, path, op) in operations(&doc) {
+        let open = !path.starts_with("/api/") || path == "/api/v1/replica";
+        let declares_open = op
+            .get("security")
+            .and_then(Value::as_sequence)
+            .is_some_and(|s| s.is_empty());
+        if open {
+            if !declares_open {
+                missing.push(format!("{method} {path}: security: [] (it needs no token)"));
+            }
+            continue;
+        }
+        let responses = op
+            .get("responses")
+            .and_then(Value::as_mapping)
+            .expect("responses");
+        for code in ["401", "403", "429"] {
+            if !responses.iter().any(|(k, _)| key(k) == code) {
+                missing.push(format!("{method} {path}: {code}"));
+            }
+        }
+    }
+    assert!(missing.is_empty(), "{}", missing.join("\n"));
+}
