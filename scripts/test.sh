@@ -79,5 +79,5 @@ step "scripts/check_trajectory.py"
 if [[ $lint_and_test == 1 ]]; then
     step "viewer end-to-end test (tests/e2e, headless chromium)"
     (cd tests/e2e && npm ci --no-audit --no-fund)
-    TELAR_BIN=target/debug/telar node --test tests/e2e/lod.test.mjs tests/e2e/region.test.mjs tests/e2e/charts.test.mjs tests/e2e/frame_codec.test.mjs tests/e2e/viewer.test.mjs
+    TELAR_BIN=target/debug/telar node --test tests/e2e/lod.test.mjs tests/e2e/region.test.mjs tests/e2e/charts.test.mjs tests/e2e/frame_codec.test.mjs tests/e2e/viewer.test.mjs tests/e2e/auth.test.mjs
 fi

@@ -2,13 +2,14 @@
 // of the session it shows. State for tests and the curious is on
 // window.telar.
 //
-//   api.js          the REST client
+//   api.js          the REST client (and the tab's API token, if the
+//                   server wants one: asked for here on a 401)
 //   stream.js       the WebSocket stream (frame_codec.js: its binary frames)
 //   controls.js     the page's inputs, mouse and keys, and what they send
 //   drawing.js      what is drawn when: the 3D view (render.js, gl.js,
 //                   region.js, lod.js), the charts, the colour bar
 
-import { getSession } from "./api.js";
+import { getSession, setToken, token } from "./api.js";
 import { Stream } from "./stream.js";
 import { Controls, fillPresets } from "./controls.js";
 import { Drawing } from "./drawing.js";
@@ -50,6 +51,45 @@ function banner(text, kind = "error") {
   b.className = kind;
 }
 
+// ---------------------------------------------------------------- auth
+
+// What a refusal means, said plainly; on 401, ask for a token.
+function refused({ status, error, retry }) {
+  if (status === 401) {
+    $("auth-why").textContent = token()
+      ? `The server refused this token (${error.message}). Give another:`
+      : "This server needs an API token (ask its operator, or run telar token create):";
+    $("auth").hidden = false;
+    $("token").focus();
+    banner("");
+    return;
+  }
+  if (status === 403) {
+    banner(`Refused (403 ${error.code}): ${error.message}`);
+  } else if (error.code === "rate_limited") {
+    banner(`Too many requests: ${error.message}${retry ? ` (try again in ${retry} s)` : ""}`, "info");
+  } else if (error.code === "quota_exceeded") {
+    banner(`Over this token's quota ${error.field}: ${error.message}`);
+  } else {
+    banner(`Refused (429 ${error.code}): ${error.message}`);
+  }
+}
+
+function setupAuth() {
+  window.addEventListener("telar-refused", (ev) => refused(ev.detail));
+  $("auth").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    const t = $("token").value.trim();
+    if (!t) return;
+    setToken(t);
+    $("token").value = "";
+    $("auth").hidden = true;
+    banner("Token set for this tab.", "info");
+    if (telar.sessionId) join(telar.sessionId);
+    $("runs-refresh").click();
+  });
+}
+
 // ---------------------------------------------------------------- session
 
 function join(id) {
@@ -80,6 +120,7 @@ function join(id) {
     },
     isEnded: () => ENDED.includes(telar.status),
     gone: (e) => banner(`Session ${id} does not exist (any more): ${e.message}`),
+    refused: (e) => banner(`Cannot open the stream of ${id}: ${e.code}: ${e.message}`),
     retry: (wait, ev) => banner(`Connection lost (code ${ev.code}); reconnecting in ${(wait / 1000).toFixed(1)} s…`, "info"),
   }).connect();
   poll();
@@ -231,6 +272,7 @@ function main() {
     view.dirty = true;
   };
   controls.setup();
+  setupAuth();
   new Runs({ telar, join, banner }).setup();
   renderStatus();
   drawing.start();

@@ -3,7 +3,7 @@
 // (frame_codec.js), JSON messages parsed, control messages sent with ids.
 // It knows nothing of the page: what it hears goes to its handlers.
 
-import { getSession, sessionPath } from "./api.js";
+import { getSession, sessionPath, streamTicket, token } from "./api.js";
 import { decodeFrame, FrameError } from "./frame_codec.js";
 
 // The stream protocol this viewer speaks.
@@ -41,10 +41,28 @@ export class Stream {
     return !!this.sock && this.sock.readyState === WebSocket.OPEN;
   }
 
+  // Open the stream (with a token: through a fresh single-use ticket, as
+  // a browser cannot set headers on the upgrade). Returns this.
   connect() {
     this.detach();
+    this.opening = this.open();
+    return this;
+  }
+
+  async open() {
     const proto = location.protocol === "https:" ? "wss:" : "ws:";
-    const sock = new WebSocket(`${proto}//${location.host}${sessionPath(this.id)}/stream`);
+    let path = `${sessionPath(this.id)}/stream`;
+    if (token()) {
+      try {
+        path = (await streamTicket(this.id)).stream;
+      } catch (e) {
+        if (e.code === "not_found") this.on.gone?.(e);
+        else this.on.refused?.(e);
+        return;
+      }
+      if (this.stopped) return;
+    }
+    const sock = new WebSocket(`${proto}//${location.host}${path}`);
     sock.binaryType = "arraybuffer";
     this.sock = sock;
     const live = () => sock === this.sock && !this.stopped;

@@ -22,10 +22,13 @@ function freePort() {
 
 // `telar serve` from `bin` with a fresh data directory; resolves once it
 // listens. Returns {base, stop}.
-export async function startServer(bin) {
+// `args`: more `telar serve` arguments; `prepare(dataDir)`: run before
+// the server starts (making tokens, say), its result returned as `prepared`.
+export async function startServer(bin, { args = [], prepare } = {}) {
   const port = await freePort();
   const dataDir = mkdtempSync(join(tmpdir(), "telar-e2e-data-"));
-  const server = spawn(bin, ["serve", "--addr", `127.0.0.1:${port}`, "--data-dir", dataDir], {
+  const prepared = prepare ? prepare(dataDir) : undefined;
+  const server = spawn(bin, ["serve", "--addr", `127.0.0.1:${port}`, "--data-dir", dataDir, ...args], {
     stdio: ["ignore", "ignore", "pipe"],
   });
   const stop = () => {
@@ -52,7 +55,7 @@ export async function startServer(bin) {
     stop();
     throw e;
   }
-  return { base: `http://127.0.0.1:${port}`, stop };
+  return { base: `http://127.0.0.1:${port}`, stop, prepared };
 }
 
 // Headless chromium (CHROMIUM, else /usr/bin/chromium) with a fresh
