@@ -125,6 +125,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
         auth: Default::default(),
         admin_token: None,
         rate_limit: 0,
+        tls: None,
         replica: Default::default(),
     };
     let (state, _shutdown) = AppState::new(&config)?;

@@ -121,6 +121,13 @@ pub struct ServeArgs {
     /// limit. Default: 50 with --auth tokens, none without.
     #[arg(long, env = "TELAR_RATE_LIMIT", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
     pub rate_limit: Option<u32>,
+    /// Serve HTTPS and WSS with this certificate chain (PEM); with
+    /// --tls-key.
+    #[arg(long, env = "TELAR_TLS_CERT", requires = "tls_key")]
+    pub tls_cert: Option<std::path::PathBuf>,
+    /// The private key (PEM) of --tls-cert.
+    #[arg(long, env = "TELAR_TLS_KEY", requires = "tls_cert")]
+    pub tls_key: Option<std::path::PathBuf>,
     /// Seconds a WebSocket client's socket may take to accept a message
     /// (and to answer a ping) before the client is closed with 1008.
     #[arg(long, env = "TELAR_WS_SEND_TIMEOUT", default_value_t = Limits::default().ws_send_timeout.as_secs(), value_parser = clap::value_parser!(u64).range(1..=MAX_WS_SECONDS))]
@@ -234,6 +241,7 @@ pub fn serve(a: ServeArgs) -> ExitCode {
         },
         auth: a.auth,
         admin_token,
+        tls: a.tls_cert.zip(a.tls_key),
         rate_limit: a.rate_limit.unwrap_or(match a.auth {
             AuthMode::Tokens => DEFAULT_RATE_LIMIT,
             AuthMode::None => 0,

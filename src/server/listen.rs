@@ -1,7 +1,8 @@
 //! The accept loop: HTTP/1.1 connections with a header-read timeout (which
 //! also closes a keep-alive connection idle past it), a cap on open
 //! connections (WebSocket streams included: an upgraded connection keeps
-//! its place), and graceful shutdown.
+//! its place), TLS when given a certificate (rustls; the handshake held
+//! to the same timeout), and graceful shutdown.
 
 use std::io;
 use std::pin::Pin;
@@ -16,7 +17,8 @@ use axum::Router;
 use hyper::rt::{Read, ReadBufCursor, Write};
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::service::TowerToHyperService;
-use tokio::net::{TcpListener, TcpStream};
+use tokio::io::{AsyncRead, AsyncWrite};
+use tokio::net::TcpListener;
 use tokio::sync::{OwnedSemaphorePermit, Semaphore, watch};
 use tokio::task::JoinSet;
 use tower::ServiceExt;
@@ -61,6 +63,7 @@ pub async fn serve_connections(
     stats: Arc<ConnectionStats>,
     mut shutdown: watch::Receiver<bool>,
     drain: Duration,
+    tls: Option<tokio_rustls::TlsAcceptor>,
 ) {
     let places = Arc::new(Semaphore::new(limits.max_connections));
     let mut connections = JoinSet::new();
@@ -85,8 +88,22 @@ pub async fn serve_connections(
                     continue;
                 };
                 let _ = stream.set_nodelay(true);
-                let io = Counted::new(stream, place, Arc::clone(&stats));
-                connections.spawn(connection(io, peer, router.clone(), limits, shutdown.clone()));
+                let (router, stats, shutdown, tls) =
+                    (router.clone(), Arc::clone(&stats), shutdown.clone(), tls.clone());
+                connections.spawn(async move {
+                    let Some(tls) = tls else {
+                        let io = Counted::new(stream, place, stats);
+                        return connection(io, peer, router, limits, shutdown).await;
+                    };
+                    match tokio::time::timeout(limits.header_timeout, tls.accept(stream)).await {
+                        Ok(Ok(stream)) => {
+                            let io = Counted::new(stream, place, stats);
+                            connection(io, peer, router, limits, shutdown).await;
+                        }
+                        Ok(Err(e)) => tracing::debug!(error = %e, "TLS handshake failed"),
+                        Err(_) => tracing::debug!("TLS handshake timed out"),
+                    }
+                });
             }
         }
     }
@@ -99,13 +116,15 @@ pub async fn serve_connections(
 
 /// One connection, to its end or to shutdown (then it finishes the request
 /// in progress and closes).
-async fn connection(
-    io: Counted,
+async fn connection<S>(
+    io: Counted<S>,
     peer: SocketAddr,
     router: Router,
     limits: ConnectionLimits,
     mut shutdown: watch::Receiver<bool>,
-) {
+) where
+    S: AsyncRead + AsyncWrite + Unpin + Send + 'static,
+{
     let mut http = hyper::server::conn::http1::Builder::new();
     http.timer(TokioTimer::new())
         .header_read_timeout(limits.header_timeout)
@@ -141,14 +160,14 @@ async fn stopped(shutdown: &mut watch::Receiver<bool>) {
 
 /// A TCP stream that holds a place under the cap while it is open (hyper
 /// keeps it inside an upgraded WebSocket stream too).
-struct Counted {
-    io: TokioIo<TcpStream>,
+struct Counted<S> {
+    io: TokioIo<S>,
     _place: OwnedSemaphorePermit,
     stats: Arc<ConnectionStats>,
 }
 
-impl Counted {
-    fn new(stream: TcpStream, place: OwnedSemaphorePermit, stats: Arc<ConnectionStats>) -> Self {
+impl<S> Counted<S> {
+    fn new(stream: S, place: OwnedSemaphorePermit, stats: Arc<ConnectionStats>) -> Self {
         stats.open.fetch_add(1, Ordering::Relaxed);
         Self {
             io: TokioIo::new(stream),
@@ -158,13 +177,13 @@ impl Counted {
     }
 }
 
-impl Drop for Counted {
+impl<S> Drop for Counted<S> {
     fn drop(&mut self) {
         self.stats.open.fetch_sub(1, Ordering::Relaxed);
     }
 }
 
-impl Read for Counted {
+impl<S: AsyncRead + AsyncWrite + Unpin> Read for Counted<S> {
     fn poll_read(
         self: Pin<&mut Self>,
         cx: &mut Context<'_>,
@@ -174,7 +193,7 @@ impl Read for Counted {
     }
 }
 
-impl Write for Counted {
+impl<S: AsyncRead + AsyncWrite + Unpin> Write for Counted<S> {
     fn poll_write(
         self: Pin<&mut Self>,
         cx: &mut Context<'_>,

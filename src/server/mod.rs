@@ -15,6 +15,7 @@ pub mod replica;
 mod routes;
 mod runs_route;
 mod studies;
+pub mod tls;
 mod ws;
 mod ws_close;
 
@@ -60,6 +61,8 @@ pub struct ServerConfig {
     pub admin_token: Option<auth::Secret>,
     /// Requests a second per address and per token (0: no limit).
     pub rate_limit: u32,
+    /// `--tls-cert` and `--tls-key` (PEM), to serve HTTPS and WSS.
+    pub tls: Option<(PathBuf, PathBuf)>,
 }
 
 /// What every handler can reach.
@@ -88,6 +91,8 @@ pub struct AppState {
     pub tickets: Arc<auth::Tickets>,
     /// Per address and per token, if on.
     pub rate_limits: Option<Arc<auth::RateLimits>>,
+    /// TLS for every connection, if configured.
+    pub tls: Option<tls::Tls>,
 }
 
 impl AppState {
@@ -129,6 +134,7 @@ impl AppState {
             auth: config.auth,
             tickets: Arc::new(auth::Tickets::default()),
             rate_limits: auth::RateLimits::new(config.rate_limit).map(Arc::new),
+            tls: None,
         };
         Ok((state, tx))
     }
@@ -185,7 +191,8 @@ pub async fn serve_app(listener: tokio::net::TcpListener, state: AppState, drain
     };
     let stats = Arc::clone(&state.connections);
     let shutdown = state.shutdown.clone();
-    listen::serve_connections(listener, app(state), limits, stats, shutdown, drain).await;
+    let tls = state.tls.clone().map(|t| t.0);
+    listen::serve_connections(listener, app(state), limits, stats, shutdown, drain, tls).await;
 }
 
 /// Tell the catalogue where this replica serves (a named replica that
@@ -265,7 +272,10 @@ const DRAIN_WAIT: Duration = Duration::from_secs(1);
 pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::bind(config.addr).await?;
     let local = listener.local_addr()?;
-    let (state, shutdown_tx) = AppState::new(&config)?;
+    let (mut state, shutdown_tx) = AppState::new(&config)?;
+    if let Some((cert, key)) = &config.tls {
+        state.tls = Some(tls::acceptor(cert, key).map_err(|e| anyhow::anyhow!("{e}"))?);
+    }
     if let Some(token) = &config.admin_token {
         state
             .store
@@ -305,7 +315,8 @@ pub async fn serve(config: ServerConfig) -> anyhow::Result<()> {
         catalogue = %config.database.describe(&config.data_dir),
         "telar serving"
     );
-    eprintln!("telar: listening on http://{local}");
+    let scheme = if state.tls.is_some() { "https" } else { "http" };
+    eprintln!("telar: listening on {scheme}://{local}");
     announce(&state).await;
     let reaper = tokio::spawn(reap_idle(
         state.clone(),

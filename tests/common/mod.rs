@@ -328,6 +328,7 @@ fn serve_config(
         auth: Default::default(),
         admin_token: None,
         rate_limit: 0,
+        tls: None,
     };
     let (state, shutdown) = AppState::new(&config).expect("open the catalogue");
     tokio::spawn(serve_app(
@@ -462,6 +463,22 @@ impl Drop for Guard {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
+}
+
+/// The body of `POST /api/v1/sessions` for a 5 x 5 realtime session that
+/// runs until deleted.
+pub fn tiny_session() -> serde_json::Value {
+    serde_json::json!({
+        "spec": {
+            "version": 1,
+            "grid": { "nx": 5, "ny": 5, "spacing": 0.1, "orientation": "vertical" },
+            "springs": { "topology": 8, "stiffness": 500 },
+            "damping": 0.5,
+            "pins": { "preset": "top_edge" },
+            "integrator": { "method": "beeman", "dt": 1e-3 },
+            "run": { "duration": 100.0, "record_interval": 0.01 }
+        }
+    })
 }
 
 /// A 64 x 64 equilibrium solve held to an unreachable tolerance: minutes

@@ -20,5 +20,6 @@ mod replicas;
 mod runs;
 mod shutdown;
 mod studies;
+mod tls;
 mod ws_frames;
 mod ws_protocol;

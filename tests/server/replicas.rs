@@ -29,17 +29,7 @@ fn replica(name: &str, url: &str, peers: Vec<String>) -> ReplicaConfig {
 }
 
 fn spec() -> Value {
-    json!({
-        "spec": {
-            "version": 1,
-            "grid": { "nx": 5, "ny": 5, "spacing": 0.1, "orientation": "vertical" },
-            "springs": { "topology": 8, "stiffness": 500 },
-            "damping": 0.5,
-            "pins": { "preset": "top_edge" },
-            "integrator": { "method": "beeman", "dt": 1e-3 },
-            "run": { "duration": 100.0, "record_interval": 0.01 }
-        }
-    })
+    common::tiny_session()
 }
 
 /// A session made on the server at `base`: its view.
