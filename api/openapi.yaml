@@ -3558,6 +3558,7 @@ components:
         created: { type: string, description: RFC 3339, UTC. }
         ended: { type: string, description: RFC 3339, UTC. }
         replica: { type: string, description: The replica that ran it; empty for a lone server. }
+        owner: { type: string, description: "With `--auth tokens`: the id of the token that made it (`t3`, `admin`), never the token; absent without auth." }
         observables:
           type: object
           additionalProperties: true
