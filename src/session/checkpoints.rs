@@ -180,6 +180,30 @@ pub fn list(folder: &Path) -> Vec<Found> {
         .collect()
 }
 
+/// The newest of session `folder`'s checkpoints whose header `usable`
+/// takes and that loads for `spec` (a damaged one gives way to the one
+/// before, with a warning), and what was wrong with those passed over.
+pub fn newest(
+    folder: &Path,
+    spec: &ClothSpec,
+    usable: impl Fn(&CheckpointHeader) -> bool,
+) -> (Option<(CheckpointHeader, Vec<u8>)>, Vec<String>) {
+    let mut errors = Vec::new();
+    let found = list(folder)
+        .into_iter()
+        .rev()
+        .filter(|c| usable(&c.header))
+        .find_map(|c| match load(&c.path, spec) {
+            Ok(loaded) => Some(loaded),
+            Err(e) => {
+                tracing::warn!("passing over a checkpoint: {e}");
+                errors.push(e);
+                None
+            }
+        });
+    (found, errors)
+}
+
 /// Session `folder`'s `start.ckpt`, if it has one.
 pub fn start_of(folder: &Path) -> Option<PathBuf> {
     let path = folder.join(START);

@@ -376,6 +376,26 @@ pub enum SessionError {
     },
 }
 
+/// The request of a session that starts again from `o`'s log (a replay,
+/// a fork, a restore), with the settings given in place of the original's; it does
+/// not record.
+fn again(
+    o: run_log::LoggedRequest,
+    mode: Option<Mode>,
+    speed: Option<f64>,
+    fps: Option<f64>,
+    threads: Option<usize>,
+) -> CreateRequest {
+    CreateRequest {
+        spec: o.spec,
+        mode: mode.unwrap_or(o.mode),
+        speed: speed.unwrap_or(o.speed),
+        fps: fps.unwrap_or(o.fps),
+        record: false,
+        threads: threads.unwrap_or(o.threads),
+    }
+}
+
 /// How a session starts, beyond its request: the state (a snapshot; none:
 /// the spec's initial state), the script it follows, where it comes from.
 #[derive(Debug, Default)]
@@ -691,14 +711,8 @@ impl Registry {
             _ => o.unpaced,
         };
         let start = self.start_of(&req.replay, &o.spec)?;
-        let create = CreateRequest {
-            spec: o.spec,
-            mode: o.mode,
-            speed: o.speed,
-            fps: o.fps,
-            record: false,
-            threads: req.threads.unwrap_or(o.threads),
-        };
+        // The original's pace: a batch replay of a realtime one is unpaced.
+        let create = again(o, None, None, None, req.threads);
         let script = worker::Script {
             controls: log.controls.into(),
             expected: log.frames,
@@ -751,29 +765,14 @@ impl Registry {
         // a damaged one gives way to the one before.
         let folder = self.folder_of(id, "id")?;
         let frame = k as u64 + 1;
-        let found = checkpoints::list(&folder)
-            .into_iter()
-            .rev()
-            .filter(|c| c.header.frames < frame || (c.header.frames == frame && c.header.at_frame))
-            .find_map(|c| match checkpoints::load(&c.path, &o.spec) {
-                Ok(loaded) => Some(loaded),
-                Err(e) => {
-                    tracing::warn!("a fork passes over a checkpoint: {e}");
-                    None
-                }
-            });
+        let (found, _) = checkpoints::newest(&folder, &o.spec, |h| {
+            h.frames < frame || (h.frames == frame && h.at_frame)
+        });
         let (skip, start, from) = match found {
             Some((h, body)) => (h.controls as usize, Some(body), h.step),
             None => (0, self.start_of(id, &o.spec)?, o.start_step.unwrap_or(0)),
         };
-        let create = CreateRequest {
-            spec: o.spec,
-            mode: req.mode.unwrap_or(o.mode),
-            speed: req.speed.unwrap_or(o.speed),
-            fps: req.fps.unwrap_or(o.fps),
-            record: false,
-            threads: req.threads.unwrap_or(o.threads),
-        };
+        let create = again(o, req.mode, req.speed, req.fps, req.threads);
         // The controls applied after the checkpoint and before frame k + 1
         // was published.
         let controls = log
@@ -812,17 +811,7 @@ impl Registry {
         let log = self.original(id, "id")?;
         let o = log.request;
         let folder = self.folder_of(id, "id")?;
-        let mut errors = Vec::new();
-        let found = checkpoints::list(&folder).into_iter().rev().find_map(|c| {
-            match checkpoints::load(&c.path, &o.spec) {
-                Ok(loaded) => Some(loaded),
-                Err(e) => {
-                    tracing::warn!("a restore passes over a checkpoint: {e}");
-                    errors.push(e);
-                    None
-                }
-            }
-        });
+        let (found, errors) = checkpoints::newest(&folder, &o.spec, |_| true);
         let Some((header, body)) = found else {
             let why = if errors.is_empty() {
                 "it wrote none (see --checkpoint-every-seconds and --checkpoint-every-steps)"
@@ -834,14 +823,7 @@ impl Registry {
                 "session {id} has no checkpoint to restore: {why}"
             )));
         };
-        let create = CreateRequest {
-            spec: o.spec,
-            mode: req.mode.unwrap_or(o.mode),
-            speed: req.speed.unwrap_or(o.speed),
-            fps: req.fps.unwrap_or(o.fps),
-            record: false,
-            threads: req.threads.unwrap_or(o.threads),
-        };
+        let create = again(o, req.mode, req.speed, req.fps, req.threads);
         let launch = Launch {
             restore_of: Some((id.to_string(), header.step)),
             start: Some(body),

@@ -52,6 +52,18 @@ async fn text(client: &reqwest::Client, url: String) -> String {
     r.text().await.expect("text")
 }
 
+/// Start a replay (`body`) and wait for it to finish: its id and view.
+async fn replayed(client: &reqwest::Client, sessions: &str, body: &Value) -> (String, Value) {
+    let (status, v) = send(client.post(sessions).json(body)).await;
+    assert_eq!(status, 201, "{v}");
+    let replay = v["id"].as_str().expect("id").to_string();
+    let done = wait(client, &format!("{sessions}/{replay}"), |v| {
+        v["status"] == "finished"
+    })
+    .await;
+    (replay, done)
+}
+
 /// `(step, hash)` of each line of a `hashes.csv`.
 fn frames(csv: &str) -> Vec<(u64, String)> {
     csv.lines()
@@ -63,17 +75,22 @@ fn frames(csv: &str) -> Vec<(u64, String)> {
         .collect()
 }
 
-/// Drive a realtime session through every kind of control; its id.
-async fn drive(client: &reqwest::Client, base: &str) -> String {
-    let sessions = format!("{base}/api/v1/sessions");
+/// A realtime session of [`spec`] at 30 fps; its id.
+async fn start_live(client: &reqwest::Client, sessions: &str) -> String {
     let (status, v) = send(
         client
-            .post(&sessions)
+            .post(sessions)
             .json(&json!({ "spec": spec(), "fps": 30 })),
     )
     .await;
     assert_eq!(status, 201, "{v}");
-    let id = v["id"].as_str().expect("id").to_string();
+    v["id"].as_str().expect("id").to_string()
+}
+
+/// Drive a realtime session through every kind of control; its id.
+async fn drive(client: &reqwest::Client, base: &str) -> String {
+    let sessions = format!("{base}/api/v1/sessions");
+    let id = start_live(client, &sessions).await;
     let at = |op: &str| format!("{sessions}/{id}/{op}");
     let pause = Duration::from_millis(250);
     let ops: Vec<reqwest::RequestBuilder> = vec![
@@ -170,14 +187,8 @@ async fn a_replay_gives_every_frame_again_on_one_and_two_threads() {
 
     for threads in [1, 2] {
         let body = json!({ "replay": id, "mode": "batch", "threads": threads });
-        let (status, v) = send(client.post(&sessions).json(&body)).await;
-        assert_eq!(status, 201, "{v}");
-        assert_eq!(v["replay_of"], id.as_str(), "{v}");
-        let replay = v["id"].as_str().expect("id").to_string();
-        let done = wait(&client, &format!("{sessions}/{replay}"), |v| {
-            v["status"] == "finished"
-        })
-        .await;
+        let (replay, done) = replayed(&client, &sessions, &body).await;
+        assert_eq!(done["replay_of"], id.as_str(), "{done}");
         let check = &done["replay"];
         assert_eq!(check["expected"], original.len(), "{done}");
         assert_eq!(check["checked"], original.len(), "{done}");
@@ -204,17 +215,11 @@ async fn a_replay_gives_every_frame_again_on_one_and_two_threads() {
             .replacen("[2.0,0.0,1.0]", "[2.5,0.0,1.0]", 1);
     assert!(tampered.contains("[2.5,0.0,1.0]"), "{tampered}");
     std::fs::write(&log, tampered).expect("write");
-    let (status, v) = send(
-        client
-            .post(&sessions)
-            .json(&json!({ "replay": id, "mode": "batch" })),
+    let (_, done) = replayed(
+        &client,
+        &sessions,
+        &json!({ "replay": id, "mode": "batch" }),
     )
-    .await;
-    assert_eq!(status, 201, "{v}");
-    let replay = v["id"].as_str().expect("id").to_string();
-    let done = wait(&client, &format!("{sessions}/{replay}"), |v| {
-        v["status"] == "finished"
-    })
     .await;
     assert!(
         done["replay"]["mismatched"].as_u64().expect("mismatched") > 0,
@@ -306,18 +311,8 @@ async fn a_fork_starts_from_the_frame_and_goes_its_own_way() {
     assert_eq!(before, after, "the original is untouched");
 
     // The fork replays from the state it started at, frame for frame.
-    let (status, v) = send(
-        client
-            .post(&sessions)
-            .json(&json!({ "replay": fork, "mode": "batch" })),
-    )
-    .await;
-    assert_eq!(status, 201, "{v}");
-    let replay = v["id"].as_str().expect("id").to_string();
-    let done = wait(&client, &format!("{sessions}/{replay}"), |v| {
-        v["status"] == "finished"
-    })
-    .await;
+    let body = json!({ "replay": fork, "mode": "batch" });
+    let (_, done) = replayed(&client, &sessions, &body).await;
     assert_eq!(done["replay"]["checked"], forked.len(), "{done}");
     assert_eq!(done["replay"]["mismatched"], 0, "{done}");
 }
@@ -329,14 +324,7 @@ async fn a_killed_session_is_restored_from_its_last_checkpoint_to_the_bit() {
     let mut child = common::Guard(child);
     let client = reqwest::Client::new();
     let sessions = format!("{base}/api/v1/sessions");
-    let (status, v) = send(
-        client
-            .post(&sessions)
-            .json(&json!({ "spec": spec(), "fps": 30 })),
-    )
-    .await;
-    assert_eq!(status, 201, "{v}");
-    let id = v["id"].as_str().expect("id").to_string();
+    let id = start_live(&client, &sessions).await;
     tokio::time::sleep(Duration::from_millis(400)).await;
     let (status, _) = send(
         client
