@@ -40,9 +40,10 @@ pub fn workload(n: u32, method: Method) -> ClothSpec {
         gravity: [0.0, -9.8, 0.0],
         damping: 0.99,
         wind: WindSpec::default(),
+        mesh: None,
         pins: PinSpec {
             preset: PinPreset::TopEdge,
-            points: Vec::new(),
+            ..PinSpec::default()
         },
         integrator: IntegratorSpec {
             method,

@@ -71,9 +71,10 @@ pub fn workload(n: u32, dt: f64) -> ClothSpec {
             }),
             ..WindSpec::default()
         },
+        mesh: None,
         pins: PinSpec {
             preset: PinPreset::TopEdge,
-            points: Vec::new(),
+            ..PinSpec::default()
         },
         integrator: IntegratorSpec {
             method: Method::Beeman,

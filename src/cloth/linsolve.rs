@@ -439,7 +439,10 @@ impl LinearisedStep {
             self.generation = forces.topology_generation;
         }
         let springs: &Springs = self.springs.get_or_insert_with(|| {
-            let all = springs_of(&forces.forward.terms, nx, ny);
+            let all = match &forces.edges {
+                Some(e) => e.list.clone(),
+                None => springs_of(&forces.forward.terms, nx, ny),
+            };
             if forces.alive.is_empty() {
                 all
             } else {

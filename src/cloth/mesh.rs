@@ -9,6 +9,7 @@
 use nalgebra::Vector3;
 
 use super::params::{FamilyStiffness, Params, Topology};
+use super::shape::Surface;
 use super::spec::Orientation;
 use super::state::Field3;
 
@@ -129,6 +130,55 @@ pub fn springs_of(stencil: &[StencilTerm], nx: usize, ny: usize) -> Springs {
     springs
 }
 
+/// Every spring at each particle, as compressed rows: particle `p`'s are
+/// entries `start[p]..start[p + 1]`, in the order of the spring list.
+/// The gather kernel of a mesh (`forces::edges`) sums them in that order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Links {
+    pub start: Vec<u32>,
+    /// The particle at the other end.
+    pub other: Vec<u32>,
+    /// Index into the spring list.
+    pub spring: Vec<u32>,
+}
+
+impl Links {
+    /// The links of `springs` among `n` particles.
+    pub fn new(springs: &Springs, n: usize) -> Self {
+        let mut count = vec![0u32; n + 1];
+        for s in 0..springs.len() {
+            count[springs.a[s] as usize + 1] += 1;
+            count[springs.b[s] as usize + 1] += 1;
+        }
+        for p in 0..n {
+            count[p + 1] += count[p];
+        }
+        let total = count[n] as usize;
+        let mut fill = count.clone();
+        let (mut other, mut spring) = (vec![0u32; total], vec![0u32; total]);
+        for s in 0..springs.len() {
+            let (a, b) = (springs.a[s], springs.b[s]);
+            for (p, q) in [(a, b), (b, a)] {
+                let at = fill[p as usize] as usize;
+                other[at] = q;
+                spring[at] = s as u32;
+                fill[p as usize] += 1;
+            }
+        }
+        Links {
+            start: count,
+            other,
+            spring,
+        }
+    }
+
+    /// Whether a spring joins `p` and `q`.
+    pub fn joined(&self, p: usize, q: usize) -> bool {
+        let (a, b) = (self.start[p] as usize, self.start[p + 1] as usize);
+        self.other[a..b].contains(&(q as u32))
+    }
+}
+
 /// The cloth's fixed structure: grid, springs, triangles, pins.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
@@ -143,11 +193,17 @@ pub struct Mesh {
     pub triangles: Vec<[u32; 3]>,
     /// Per particle: held fixed.
     pub pinned: Vec<bool>,
+    /// A triangle mesh's springs at each vertex (None on a grid, whose
+    /// springs are its stencil).
+    pub links: Option<Links>,
 }
 
 impl Mesh {
     /// Build the mesh a validated spec describes.
     pub fn new(p: &Params) -> Self {
+        if let Some(surface) = &p.surface {
+            return Self::of_surface(p, surface);
+        }
         let (nx, ny, s) = (p.nx, p.ny, p.spacing);
         let mut x0 = Field3::zeros(nx, ny);
         for j in 0..ny {
@@ -195,7 +251,50 @@ impl Mesh {
             stencil,
             triangles,
             pinned,
+            links: None,
         }
+    }
+
+    /// A triangle mesh: its vertices one row of `n` particles, its springs
+    /// from its links (rest lengths from the vertices), no stencil.
+    fn of_surface(p: &Params, surface: &Surface) -> Self {
+        let n = surface.vertices.len();
+        let mut x0 = Field3::zeros(n, 1);
+        for (q, v) in surface.vertices.iter().enumerate() {
+            x0.set(q, Vector3::from(*v));
+        }
+        let families = [Family::Structural, Family::Shear, Family::Bend];
+        let mut springs = Springs::default();
+        for l in &surface.links {
+            let family = families[l.family];
+            springs.a.push(l.a);
+            springs.b.push(l.b);
+            springs
+                .rest
+                .push((x0.get(l.b as usize) - x0.get(l.a as usize)).norm());
+            springs.k.push(family.stiffness(p.stiffness));
+            springs.family.push(family);
+        }
+        let mut pinned = vec![false; n];
+        for &q in &p.pins {
+            pinned[q] = true;
+        }
+        let links = Links::new(&springs, n);
+        Mesh {
+            nx: n,
+            ny: 1,
+            x0,
+            springs,
+            stencil: Vec::new(),
+            triangles: surface.triangles.clone(),
+            pinned,
+            links: Some(links),
+        }
+    }
+
+    /// Whether the cloth is a triangle mesh rather than a grid.
+    pub fn is_surface(&self) -> bool {
+        self.links.is_some()
     }
 
     /// Number of particles.

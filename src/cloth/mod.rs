@@ -14,6 +14,7 @@ pub mod mesh;
 pub mod observe;
 pub mod par;
 pub mod params;
+pub mod shape;
 pub mod sim;
 pub mod slice;
 pub mod spec;

@@ -174,7 +174,7 @@ impl Observer {
             strain_energy: vec![0.0; mesh.particles()],
             internal: vec![Vector3::zeros(); mesh.particles()],
             normals: Field3::zeros(mesh.nx, mesh.ny),
-            cells: wind::CellNormals::new(mesh.nx, mesh.ny),
+            cells: wind::CellNormals::of(mesh),
             strains: Vec::with_capacity(mesh.springs.len()),
             aero_force: Field3::zeros(mesh.nx, mesh.ny),
         }

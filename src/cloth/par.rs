@@ -21,6 +21,13 @@ pub struct Split {
 }
 
 impl Split {
+    /// Whether the work splits at all on a cloth of `particles`.
+    pub fn parallel(&self, particles: usize) -> bool {
+        self.elems < 3 * particles
+    }
+}
+
+impl Split {
     /// Split an `nx x ny` grid for `threads` threads.
     pub fn new(nx: usize, ny: usize, threads: usize) -> Self {
         let particles = nx * ny;
@@ -31,6 +38,14 @@ impl Split {
             };
         }
         let tasks = 4 * threads;
+        if ny == 1 {
+            // One row (a triangle mesh): row passes are one task, the
+            // component-wise ones and the mesh's gather split.
+            return Split {
+                rows: 1,
+                elems: (3 * nx).div_ceil(tasks).max(1),
+            };
+        }
         let rows = ny.div_ceil(tasks).max(1);
         Split {
             rows,

@@ -9,8 +9,10 @@ use nalgebra::Vector3;
 use super::checker::Checker;
 pub use super::checker::{FieldError, MAX_MAGNITUDE, SpecError};
 use super::contact::ContactParams;
+use super::shape::Surface;
 use super::spec::{ClothSpec, Method, Orientation};
 pub use super::stability::{StableDt, stable_dt};
+use super::stability::{mesh_stiffness, stable_dt_of};
 
 /// Largest number of particles along one side of the grid.
 pub const MAX_SIDE: u32 = 2048;
@@ -167,6 +169,9 @@ pub struct Params {
     pub tearing: Option<Tearing>,
     /// The wind model.
     pub wind_model: WindModel,
+    /// The triangle mesh, when the cloth is one (`nx` is then its vertex
+    /// count and `ny` 1; `spacing` its shortest edge).
+    pub surface: Option<Surface>,
 }
 
 impl Params {
@@ -177,6 +182,18 @@ impl Params {
 
     /// The explicit stability bound of this cloth and integrator.
     pub fn stable_dt(&self) -> StableDt {
+        if let Some(surface) = &self.surface {
+            let links = mesh_links(surface, self.stiffness);
+            let (k_max, most) = mesh_stiffness(&links, surface.vertices.len());
+            return stable_dt_of(
+                self.method,
+                k_max,
+                most,
+                self.damper,
+                self.damping + self.viscosity,
+                self.mass,
+            );
+        }
         stable_dt(
             self.method,
             self.nx,
@@ -193,7 +210,24 @@ impl Params {
     pub fn from_spec(spec: &ClothSpec) -> Result<Params, SpecError> {
         let mut c = Checker::default();
         c.version(spec.version);
-        c.grid(&spec.grid);
+        let surface = match (&spec.mesh, spec.grid.is_unset()) {
+            (Some(_), false) => {
+                c.fail(
+                    "grid",
+                    "and mesh are both given: a cloth is one or the other",
+                );
+                None
+            }
+            (Some(m), true) => c.surface(m),
+            (None, true) => {
+                c.fail("grid", "is missing: give a grid (nx, ny) or a mesh");
+                None
+            }
+            (None, false) => {
+                c.grid(&spec.grid);
+                None
+            }
+        };
         c.positive("particle_mass", spec.particle_mass);
         let s = &spec.springs;
         let topology = c.springs(s);
@@ -211,20 +245,43 @@ impl Params {
         let r = &spec.run;
         c.run(r);
         let g = &spec.grid;
-        let (nx, ny) = (g.nx as usize, g.ny as usize);
-        let pins = if c.ok_at("grid") && c.ok_at("grid.nx") && c.ok_at("grid.ny") {
+        let (nx, ny) = match &surface {
+            Some(s) => (s.vertices.len(), 1),
+            None => (g.nx as usize, g.ny as usize),
+        };
+        let pins = if let Some(s) = &surface {
+            c.mesh_pins(&spec.pins, s)
+        } else if spec.mesh.is_none() && c.ok_at("grid") && c.ok_at("grid.nx") && c.ok_at("grid.ny")
+        {
             c.pins(spec, nx, ny)
         } else {
             Vec::new()
         };
+        let stiffness = FamilyStiffness {
+            structural: s.structural.unwrap_or(s.stiffness),
+            shear: s.shear.unwrap_or(s.stiffness),
+            bend: s.bend.unwrap_or(s.stiffness),
+        };
+        let spacing = match &surface {
+            Some(surface) => shortest_edge(surface),
+            None => g.spacing,
+        };
         let dt = it.dt;
         let (steps, record_every, window_frames) = c.time(spec);
-        c.stability(spec, topology);
+        match &surface {
+            Some(surface) => c.mesh_stability(spec, &mesh_links(surface, stiffness), nx),
+            None if spec.mesh.is_none() => c.stability(spec, topology),
+            None => {}
+        }
         let valid = |field: &str, v: f64| c.ok_at(field).then_some(v);
         let (dt_ok, mass_ok, spacing_ok) = (
             valid("integrator.dt", dt),
             valid("particle_mass", spec.particle_mass),
-            valid("grid.spacing", g.spacing),
+            if surface.is_some() || spec.mesh.is_none() {
+                valid("grid.spacing", spacing)
+            } else {
+                None
+            },
         );
         let contact =
             super::contact::contact_check::check(&mut c, spec, dt_ok, mass_ok, spacing_ok);
@@ -237,15 +294,11 @@ impl Params {
         Ok(Params {
             nx,
             ny,
-            spacing: g.spacing,
+            spacing,
             orientation: g.orientation,
             mass: spec.particle_mass,
             topology: topology.unwrap_or(Topology::Eight),
-            stiffness: FamilyStiffness {
-                structural: s.structural.unwrap_or(s.stiffness),
-                shear: s.shear.unwrap_or(s.stiffness),
-                bend: s.bend.unwrap_or(s.stiffness),
-            },
+            stiffness,
             damper: s.damper,
             gravity: Vector3::from(spec.gravity),
             damping: spec.damping,
@@ -271,6 +324,30 @@ impl Params {
             strain_limit,
             tearing,
             wind_model,
+            surface,
         })
     }
+}
+
+/// Each spring of a mesh as `(a, b, K)`.
+pub fn mesh_links(surface: &Surface, k: FamilyStiffness) -> Vec<(u32, u32, f64)> {
+    let by_family = [k.structural, k.shear, k.bend];
+    surface
+        .links
+        .iter()
+        .map(|l| (l.a, l.b, by_family[l.family]))
+        .collect()
+}
+
+/// The shortest spring of a mesh, m.
+fn shortest_edge(surface: &Surface) -> f64 {
+    let v = &surface.vertices;
+    surface
+        .links
+        .iter()
+        .map(|l| {
+            let (a, b) = (v[l.a as usize], v[l.b as usize]);
+            ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
 }

@@ -121,7 +121,11 @@ impl Simulation {
         let threads = threads.max(1);
         let mesh = Mesh::new(&params);
         let split = Split::new(mesh.nx, mesh.ny, threads);
-        let used = if split.rows >= mesh.ny { 1 } else { threads };
+        let used = if split.parallel(mesh.particles()) {
+            threads
+        } else {
+            1
+        };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(used)
             .thread_name(|n| format!("telar-step-{n}"))

@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 pub use super::contact::spec::{ObstacleSpec, SelfCollisionSpec, ShapeKind};
+pub use super::shape::spec::MeshSpec;
 
 /// The spec format version this build reads.
 pub const SPEC_VERSION: u32 = 1;
@@ -21,8 +22,12 @@ pub const SPEC_VERSION: u32 = 1;
 pub struct ClothSpec {
     /// Spec format version; must be [`SPEC_VERSION`].
     pub version: u32,
-    /// The particle grid.
+    /// The particle grid (or give `mesh` instead).
+    #[serde(default, skip_serializing_if = "GridSpec::is_unset")]
     pub grid: GridSpec,
+    /// A triangle mesh as the cloth, instead of the grid (`cloth::shape`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<MeshSpec>,
     /// Mass of every particle, kg. Default 1.
     #[serde(default = "default_mass")]
     pub particle_mass: f64,
@@ -120,6 +125,25 @@ pub struct GridSpec {
     /// How the flat cloth starts. Default horizontal.
     #[serde(default)]
     pub orientation: Orientation,
+}
+
+impl Default for GridSpec {
+    /// No grid (a spec with a `mesh` leaves the grid out).
+    fn default() -> Self {
+        Self {
+            nx: 0,
+            ny: 0,
+            spacing: default_spacing(),
+            orientation: Orientation::default(),
+        }
+    }
+}
+
+impl GridSpec {
+    /// Whether the spec left the grid out.
+    pub fn is_unset(&self) -> bool {
+        *self == GridSpec::default()
+    }
 }
 
 /// How the grid is laid out in space at t = 0.
@@ -227,6 +251,35 @@ pub struct PinSpec {
     /// Explicit `[i, j]` grid points.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub points: Vec<[u32; 2]>,
+    /// Meshes: vertex indices.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vertices: Vec<u32>,
+    /// Meshes: every vertex of these named groups (OBJ `g`/`o`, glTF mesh
+    /// names, a builtin shape's groups, or the spec's `mesh.groups`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<String>,
+    /// Meshes: every vertex inside this axis-aligned box (at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inside_box: Option<PinBox>,
+    /// Meshes: every vertex inside this sphere (at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inside_sphere: Option<PinSphere>,
+}
+
+/// An axis-aligned box of pinned vertices, corners `min` and `max` (m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PinBox {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+/// A sphere of pinned vertices: `center` (m) and `radius` (m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PinSphere {
+    pub center: [f64; 3],
+    pub radius: f64,
 }
 
 /// Named pin sets. "Top" is row `j = 0`: the upper edge of a vertical cloth.
@@ -473,9 +526,10 @@ impl ClothSpec {
             gravity: default_gravity(),
             damping: 0.99,
             wind: WindSpec::default(),
+            mesh: None,
             pins: PinSpec {
                 preset: PinPreset::TopCorners,
-                points: Vec::new(),
+                ..PinSpec::default()
             },
             integrator: IntegratorSpec::default(),
             run: RunSpec::default(),

@@ -48,6 +48,36 @@ pub fn stable_dt(
             links += 1;
         }
     }
+    stable_dt_of(method, k_max, links, damper, drag, mass)
+}
+
+/// The largest stiffness sum at a vertex of a mesh, and the most springs
+/// at one: the inputs of [`stable_dt_of`].
+pub fn mesh_stiffness(links: &[(u32, u32, f64)], vertices: usize) -> (f64, u32) {
+    let mut k = vec![0.0; vertices];
+    let mut n = vec![0u32; vertices];
+    for &(a, b, ka) in links {
+        for q in [a as usize, b as usize] {
+            k[q] += ka;
+            n[q] += 1;
+        }
+    }
+    (
+        k.iter().copied().fold(0.0, f64::max),
+        n.iter().copied().max().unwrap_or(0),
+    )
+}
+
+/// [`stable_dt`] from `k_max` (the largest stiffness sum at a particle,
+/// N/m) and `links` (the most springs at one).
+pub fn stable_dt_of(
+    method: Method,
+    k_max: f64,
+    links: u32,
+    damper: f64,
+    drag: f64,
+    mass: f64,
+) -> StableDt {
     let reach = match method {
         Method::Rk4 => 2.0 * std::f64::consts::SQRT_2,
         Method::Beeman => 3.0f64.sqrt(),

@@ -9,12 +9,15 @@ use super::checker::Checker;
 use super::params::{
     Aero, DEFAULT_AIR_DENSITY, DEFAULT_DRAG_COEFFICIENT, DEFAULT_LIFT_COEFFICIENT, FamilyStiffness,
     Gusts, MAX_AERO, MAX_CG_ITERATIONS, MAX_FRAMES, MAX_LIMIT_ITERATIONS, MAX_PARTICLES, MAX_SIDE,
-    MAX_STEPS, MAX_TAU, MAX_TEAR_STRAIN, StrainLimit, Tearing, Topology, WindModel, stable_dt,
+    MAX_STEPS, MAX_TAU, MAX_TEAR_STRAIN, StableDt, StrainLimit, Tearing, Topology, WindModel,
+    stable_dt,
 };
+use super::shape::Surface;
 use super::spec::{
-    ClothSpec, GridSpec, GustSpec, IntegratorSpec, PinPreset, RunSpec, SPEC_VERSION, SpringSpec,
-    StrainLimitSpec, TearingSpec, WindModelName, WindSpec,
+    ClothSpec, GridSpec, GustSpec, IntegratorSpec, PinPreset, PinSpec, RunSpec, SPEC_VERSION,
+    SpringSpec, StrainLimitSpec, TearingSpec, WindModelName, WindSpec,
 };
+use super::stability::{mesh_stiffness, stable_dt_of};
 
 impl Checker {
     /// `version`: the one this build reads.
@@ -173,7 +176,6 @@ impl Checker {
     pub(crate) fn stability(&mut self, spec: &ClothSpec, topology: Option<Topology>) {
         let (s, w) = (&spec.springs, &spec.wind);
         let (nx, ny) = (spec.grid.nx as usize, spec.grid.ny as usize);
-        let dt = spec.integrator.dt;
         let stability_inputs = [
             "grid",
             "particle_mass",
@@ -199,17 +201,7 @@ impl Checker {
                 spec.damping + w.viscosity,
                 spec.particle_mass,
             );
-            if dt > bound.dt_max {
-                self.fail(
-                    "integrator.dt",
-                    format!(
-                        "must be at most {:.4e} s for {} ({}), got {dt:e}",
-                        bound.dt_max,
-                        spec.integrator.method.name(),
-                        bound.explain
-                    ),
-                );
-            }
+            self.step_under(spec, &bound);
         }
     }
 
@@ -328,6 +320,131 @@ impl Checker {
                 })
             }
         }
+    }
+
+    /// A mesh's explicit step under its stability bound (the stiffness
+    /// sum of its most connected vertex), once every input is valid.
+    pub(crate) fn mesh_stability(
+        &mut self,
+        spec: &ClothSpec,
+        links: &[(u32, u32, f64)],
+        vertices: usize,
+    ) {
+        let inputs = [
+            "mesh",
+            "particle_mass",
+            "springs",
+            "damping",
+            "wind.viscosity",
+            "integrator.dt",
+        ];
+        if inputs.iter().all(|f| self.ok_at(f)) {
+            let (k_max, most) = mesh_stiffness(links, vertices);
+            let bound = stable_dt_of(
+                spec.integrator.method,
+                k_max,
+                most,
+                spec.springs.damper,
+                spec.damping + spec.wind.viscosity,
+                spec.particle_mass,
+            );
+            self.step_under(spec, &bound);
+        }
+    }
+
+    fn step_under(&mut self, spec: &ClothSpec, bound: &StableDt) {
+        let dt = spec.integrator.dt;
+        if dt > bound.dt_max {
+            self.fail(
+                "integrator.dt",
+                format!(
+                    "must be at most {:.4e} s for {} ({}), got {dt:e}",
+                    bound.dt_max,
+                    spec.integrator.method.name(),
+                    bound.explain
+                ),
+            );
+        }
+    }
+
+    /// A mesh's pins: vertex indices, named groups, vertices inside a box
+    /// or a sphere (their union); grid presets and points are refused.
+    pub(crate) fn mesh_pins(&mut self, pins: &PinSpec, surface: &Surface) -> Vec<usize> {
+        let n = surface.vertices.len();
+        if pins.preset != PinPreset::None {
+            self.fail(
+                "pins.preset",
+                "names grid rows and corners; on a mesh pin vertices, groups, inside_box or inside_sphere",
+            );
+        }
+        if !pins.points.is_empty() {
+            self.fail(
+                "pins.points",
+                "are grid (i, j) points; on a mesh pin vertices, groups, inside_box or inside_sphere",
+            );
+        }
+        let mut out: Vec<usize> = Vec::new();
+        for (k, &q) in pins.vertices.iter().enumerate() {
+            if q as usize >= n {
+                self.fail(
+                    format!("pins.vertices[{k}]"),
+                    format!("vertex {q} is out of range: the mesh has {n} vertices"),
+                );
+            } else {
+                out.push(q as usize);
+            }
+        }
+        for (k, name) in pins.groups.iter().enumerate() {
+            match surface.groups.get(name) {
+                Some(members) => out.extend(members.iter().map(|&q| q as usize)),
+                None => {
+                    let known: Vec<&str> = surface.groups.keys().map(String::as_str).collect();
+                    self.fail(
+                        format!("pins.groups[{k}]"),
+                        format!(
+                            "names no group of this mesh: {name:?} (it has {})",
+                            if known.is_empty() {
+                                "none".to_string()
+                            } else {
+                                known.join(", ")
+                            }
+                        ),
+                    );
+                }
+            }
+        }
+        let at = |q: usize| Vector3::from(surface.vertices[q]);
+        if let Some(b) = &pins.inside_box {
+            self.vector("pins.inside_box.min", b.min);
+            self.vector("pins.inside_box.max", b.max);
+            if (0..3).any(|c| b.min[c] > b.max[c]) {
+                self.fail("pins.inside_box", "min must not exceed max on any axis");
+            }
+            out.extend((0..n).filter(|&q| {
+                let p = at(q);
+                (0..3).all(|c| p[c] >= b.min[c] && p[c] <= b.max[c])
+            }));
+            if self.ok_at("pins.inside_box")
+                && !(0..n).any(|q| (0..3).all(|c| at(q)[c] >= b.min[c] && at(q)[c] <= b.max[c]))
+            {
+                self.fail("pins.inside_box", "holds no vertex of the mesh");
+            }
+        }
+        if let Some(sp) = &pins.inside_sphere {
+            self.vector("pins.inside_sphere.center", sp.center);
+            self.positive("pins.inside_sphere.radius", sp.radius);
+            let c = Vector3::from(sp.center);
+            let inside: Vec<usize> = (0..n)
+                .filter(|&q| (at(q) - c).norm() <= sp.radius)
+                .collect();
+            if self.ok_at("pins.inside_sphere") && inside.is_empty() {
+                self.fail("pins.inside_sphere", "holds no vertex of the mesh");
+            }
+            out.extend(inside);
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 
     pub(crate) fn pins(&mut self, spec: &ClothSpec, nx: usize, ny: usize) -> Vec<usize> {

@@ -735,6 +735,25 @@ fn check(
             ),
         ));
     }
+    if let Some(n) = plan
+        .points
+        .iter()
+        .filter(|p| p.spec.mesh.is_some())
+        .filter_map(|p| {
+            crate::cloth::Params::from_spec(&p.spec)
+                .ok()
+                .map(|q| q.particles())
+        })
+        .find(|&n| n > max_particles)
+    {
+        return Err(invalid_value(
+            "spec.base.mesh",
+            format!(
+                "spec.base.mesh: {n} vertices is more than this server's limit of \
+                 {max_particles} per run (--max-particles)"
+            ),
+        ));
+    }
     if let Some(p) = plan
         .points
         .iter()

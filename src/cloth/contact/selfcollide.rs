@@ -65,6 +65,8 @@ pub struct SelfCollision {
     nx: usize,
     /// `joined[(dj + 2) * 5 + (di + 2)]`: a spring joins offset (di, dj).
     joined: [bool; 25],
+    /// A triangle mesh's springs at each vertex (None on a grid).
+    links: Option<crate::cloth::mesh::Links>,
     /// Per particle: its bucket.
     bucket: Vec<u32>,
     /// Per particle: its cell and position at the last build.
@@ -118,6 +120,7 @@ impl SelfCollision {
             params,
             nx: mesh.nx,
             joined,
+            links: mesh.links.clone(),
             bucket: vec![0; n],
             cells: vec![[0; 3]; n],
             pos: vec![Vector3::zeros(); n],
@@ -133,6 +136,9 @@ impl SelfCollision {
 
     /// Whether a spring joins `p` and `q`.
     fn joined(&self, p: usize, q: usize) -> bool {
+        if let Some(links) = &self.links {
+            return p == q || links.joined(p, q);
+        }
         let (pi, pj) = ((p % self.nx) as i64, (p / self.nx) as i64);
         let (qi, qj) = ((q % self.nx) as i64, (q / self.nx) as i64);
         let (di, dj) = (qi - pi, qj - pj);

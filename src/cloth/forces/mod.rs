@@ -7,6 +7,7 @@
 
 pub mod aero;
 pub mod drag;
+pub mod edges;
 pub mod gravity;
 pub mod gusts;
 pub mod springs;
@@ -19,7 +20,7 @@ use rayon::prelude::*;
 use super::mesh::Mesh;
 use super::par::Split;
 use super::params::{Aero, Params, WindModel};
-use super::state::{Field3, split_row_mut};
+use super::state::{Field3, split_row, split_row_mut};
 
 /// The force field: everything needed to turn (x, v) into accelerations.
 #[derive(Debug, Clone)]
@@ -64,6 +65,8 @@ pub struct ForceModel {
     pub alive: Vec<bool>,
     /// Counts changes of `torn`, `alive` and `triangles`.
     pub topology_generation: u64,
+    /// A triangle mesh's springs, gathered per vertex (None on a grid).
+    pub edges: Option<edges::EdgeSprings>,
 }
 
 /// A drag handle: a critically damped spring from a particle to a target
@@ -111,7 +114,7 @@ impl ForceModel {
             wind: p.wind_velocity,
             triangles: mesh.triangles.clone(),
             normals: Field3::zeros(mesh.nx, mesh.ny),
-            cells: wind::CellNormals::new(mesh.nx, mesh.ny),
+            cells: wind::CellNormals::of(mesh),
             split,
             forward,
             scratch,
@@ -124,6 +127,10 @@ impl ForceModel {
             torn: Vec::new(),
             alive: Vec::new(),
             topology_generation: 0,
+            edges: mesh
+                .links
+                .as_ref()
+                .map(|l| edges::EdgeSprings::new(mesh, l, split.elems.div_ceil(3))),
         };
         if model.forward.small() {
             model.grid_inv = vec![0.0; 3 * mesh.particles()];
@@ -227,7 +234,7 @@ impl ForceModel {
     /// ([`springs::grid_springs`]) when a block starts: small grids without
     /// spring dampers or broken springs. The sums are the same either way.
     fn whole_grid(&self) -> bool {
-        self.forward.small() && self.damper == 0.0 && self.torn.is_empty()
+        self.edges.is_none() && self.forward.small() && self.damper == 0.0 && self.torn.is_empty()
     }
 
     /// Whether [`Self::accel_grid`] applies: the springs go whole-grid and
@@ -276,6 +283,10 @@ impl ForceModel {
     /// Start a block of rows at `j0` (see `springs`). Then call
     /// [`Self::accel_row`] for rows `j0, j0 + 1, ...` in order.
     pub fn begin_block(&self, j0: usize, x: &Field3, v: Option<&Field3>, scratch: &mut [f64]) {
+        if let Some(e) = &self.edges {
+            e.gather(x, self.damper_with(v), &self.alive, scratch);
+            return;
+        }
         if self.whole_grid() {
             springs::grid_springs(x, &self.forward, scratch);
             return;
@@ -305,7 +316,8 @@ impl ForceModel {
         let nx = x.nx();
         let fs = &self.forward;
         let whole = self.whole_grid();
-        if !whole {
+        let gathered = self.edges.is_some();
+        if !whole && !gathered {
             springs::open_row(fs, r + fs.halo, scratch);
             springs::row_springs(r, x, self.damper_with(v), fs, scratch, true, 0);
             if !self.torn.is_empty() {
@@ -346,7 +358,9 @@ impl ForceModel {
             }
         }
         let inv = &self.inv_mass[r * nx..(r + 1) * nx];
-        let spring = if whole {
+        let spring = if gathered {
+            split_row(&scratch[..3 * nx], nx)
+        } else if whole {
             springs::grid_accumulated(fs, r, scratch)
         } else {
             springs::accumulated(fs, r, scratch)

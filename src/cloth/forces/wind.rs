@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 
 use rayon::prelude::*;
 
+use crate::cloth::mesh::Mesh;
 use crate::cloth::state::{Field3, split_row_mut};
 
 /// Unit normals of the two triangles of every grid cell, `(i, j)` to
@@ -22,6 +23,8 @@ pub struct CellNormals {
     /// Per triangle of the mesh's list (two per cell, row by row): torn
     /// away, so it adds nothing to the normals. Empty: none.
     pub dropped: Vec<bool>,
+    /// A triangle mesh's triangles (None on a grid, whose cells are known).
+    surface: Option<Vec<[u32; 3]>>,
 }
 
 impl CellNormals {
@@ -30,6 +33,51 @@ impl CellNormals {
             t1: Field3::zeros(nx, ny),
             t2: Field3::zeros(nx, ny),
             dropped: Vec::new(),
+            surface: None,
+        }
+    }
+
+    /// For the cloth of `mesh`: its grid's cells, or a triangle mesh's list.
+    pub fn of(mesh: &Mesh) -> Self {
+        if mesh.is_surface() {
+            Self {
+                t1: Field3::zeros(0, 0),
+                t2: Field3::zeros(0, 0),
+                dropped: Vec::new(),
+                surface: Some(mesh.triangles.clone()),
+            }
+        } else {
+            Self::new(mesh.nx, mesh.ny)
+        }
+    }
+}
+
+/// A triangle mesh's vertex normals: each triangle's unit normal added to
+/// its three vertices in the order of the list (dropped ones left out),
+/// then each sum normalised (left zero where nothing touches).
+fn surface_normals(x: &Field3, triangles: &[[u32; 3]], dropped: &[bool], normals: &mut Field3) {
+    normals.fill_zero();
+    let n = x.len();
+    let [xs, ys, zs] = x.row(0);
+    let at = |q: usize| [xs[q], ys[q], zs[q]];
+    let out = normals.flat_mut();
+    for (t, tri) in triangles.iter().enumerate() {
+        if dropped.get(t).copied().unwrap_or(false) {
+            continue;
+        }
+        let [a, b, c] = tri.map(|q| q as usize);
+        let m = unit_normal(at(a), at(b), at(c));
+        for q in [a, b, c] {
+            out[q] += m[0];
+            out[n + q] += m[1];
+            out[2 * n + q] += m[2];
+        }
+    }
+    for q in 0..n {
+        let (nx, ny, nz) = (out[q], out[n + q], out[2 * n + q]);
+        let l = (nx * nx + ny * ny + nz * nz).sqrt();
+        if l > 0.0 {
+            (out[q], out[n + q], out[2 * n + q]) = (nx / l, ny / l, nz / l);
         }
     }
 }
@@ -59,6 +107,10 @@ fn unit_normal(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> [f64; 3] {
 /// Both passes go row by row in parallel; the result does not depend on
 /// the split.
 pub fn compute_normals(x: &Field3, cells: &mut CellNormals, normals: &mut Field3, min_rows: usize) {
+    if let Some(triangles) = &cells.surface {
+        surface_normals(x, triangles, &cells.dropped, normals);
+        return;
+    }
     let (nx, ny) = (x.nx(), x.ny());
     let len = x.row_len();
     let at = |row: [&[f64]; 3], i: usize| [row[0][i], row[1][i], row[2][i]];
