@@ -6,7 +6,8 @@
 #   scripts/test.sh --trajectory-only  only the trajectory check
 #
 # The trajectory check runs a short example and reads its trajectory.xyz
-# with OVITO and ASE (scripts/check_trajectory.py), from a virtual
+# with OVITO and ASE (scripts/check_trajectory.py), and a short mesh run's
+# caches with usd-core, trimesh and the glTF validator, from a virtual
 # environment in .venv that this script creates and fills when needed.
 # PYTHON picks the interpreter that creates .venv (default python3).
 #
@@ -40,10 +41,10 @@ if [[ ! -x "$py" ]]; then
     step "creating $venv"
     "${PYTHON:-python3}" -m venv "$venv"
 fi
-if ! "$py" -c 'import ovito, ase' >/dev/null 2>&1; then
-    step "installing ovito and ase into $venv"
+if ! "$py" -c 'import ovito, ase, pxr, trimesh' >/dev/null 2>&1; then
+    step "installing ovito, ase, usd-core and trimesh into $venv"
     "$py" -m pip install --quiet --disable-pip-version-check --upgrade pip
-    "$py" -m pip install --quiet --disable-pip-version-check ovito ase
+    "$py" -m pip install --quiet --disable-pip-version-check ovito ase usd-core trimesh
 fi
 
 # (b) Formatting, lints, tests.
@@ -75,9 +76,25 @@ target/debug/telar run "$tmp/spec.json" --out "$tmp/out" --quiet
 step "scripts/check_trajectory.py"
 "$py" scripts/check_trajectory.py "$tmp/out"
 
+# (c2) A mesh's caches, opened by usd-core and trimesh (scripts/
+# check_mesh_cache.py) and the Khronos glTF validator (tests/e2e/
+# validate_glb.mjs; gltf-validator comes with the viewer's npm packages).
+step "telar run (examples/disc-over-sphere.json, 0.1 s) --format usda,glb,obj"
+"$py" - examples/disc-over-sphere.json "$tmp/mesh.json" <<'EOF'
+import json, sys
+spec = json.load(open(sys.argv[1]))
+spec["run"].update(duration=0.1, record_interval=0.01)
+json.dump(spec, open(sys.argv[2], "w"), indent=2)
+EOF
+target/debug/telar run "$tmp/mesh.json" --out "$tmp/mesh" --quiet --format usda,glb,obj
+step "scripts/check_mesh_cache.py"
+"$py" scripts/check_mesh_cache.py "$tmp/mesh"
+(cd tests/e2e && npm ci --no-audit --no-fund)
+step "gltf-validator cloth.glb"
+node tests/e2e/validate_glb.mjs "$tmp/mesh/cloth.glb" 331
+
 # (d) The browser viewer, end to end, against the server just built.
 if [[ $lint_and_test == 1 ]]; then
     step "viewer end-to-end test (tests/e2e, headless chromium)"
-    (cd tests/e2e && npm ci --no-audit --no-fund)
     TELAR_BIN=target/debug/telar node --test tests/e2e/lod.test.mjs tests/e2e/region.test.mjs tests/e2e/charts.test.mjs tests/e2e/frame_codec.test.mjs tests/e2e/viewer.test.mjs tests/e2e/auth.test.mjs
 fi

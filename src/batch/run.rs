@@ -12,6 +12,10 @@ use serde::{Deserialize, Serialize};
 use crate::cloth::{ClothSpec, Observables, Observer, Params, RestDetector, SimError, Simulation};
 use crate::io::atomic::write_atomic;
 use crate::io::csv::CsvWriter;
+use crate::io::glb::glb_bytes;
+use crate::io::mesh_cache::{CacheFormat, MeshCache};
+use crate::io::obj_out::obj_text;
+use crate::io::usda::usda_text;
 use crate::io::xyz::XyzWriter;
 
 /// How a run ended.
@@ -82,6 +86,8 @@ pub struct RunOptions {
     pub threads: usize,
     /// Show a progress bar on stderr (hidden anyway when not a terminal).
     pub progress: bool,
+    /// Mesh caches to write when the run ends.
+    pub caches: Vec<CacheFormat>,
 }
 
 /// The three files of a recorded run, written as the run goes.
@@ -94,6 +100,8 @@ pub struct Recorder {
     csv: CsvWriter,
     started: Instant,
     last: Option<Observables>,
+    /// Frames kept for mesh caches, and the formats to write.
+    cache: Option<(MeshCache, Vec<CacheFormat>)>,
 }
 
 impl Recorder {
@@ -112,7 +120,19 @@ impl Recorder {
                 .with_context(|| ctx(out, "series.csv"))?,
             started: Instant::now(),
             last: None,
+            cache: None,
         })
+    }
+
+    /// Also keep every frame for these mesh caches, written by
+    /// [`Self::finish`] (none: nothing kept).
+    pub fn with_caches(mut self, sim: &Simulation, formats: &[CacheFormat]) -> Self {
+        if !formats.is_empty() {
+            let p = sim.params();
+            let interval = p.dt * p.record_every as f64;
+            self.cache = Some((MeshCache::new(sim, interval), formats.to_vec()));
+        }
+        self
     }
 
     /// Record the current state: one XYZ frame, one CSV row. Returns the
@@ -132,6 +152,9 @@ impl Recorder {
             .write_row(&o.values())
             .with_context(|| ctx(&self.out, "series.csv"))?;
         self.last = Some(o);
+        if let Some((cache, _)) = &mut self.cache {
+            cache.push(sim);
+        }
         Ok((o, self.rest.push(&o)))
     }
 
@@ -160,6 +183,9 @@ impl Recorder {
         self.csv
             .finish()
             .with_context(|| ctx(&self.out, "series.csv"))?;
+        if let Some((cache, formats)) = &self.cache {
+            write_caches(&self.out, cache, formats)?;
+        }
         let p = sim.params();
         let summary = RunSummary {
             spec: spec.clone(),
@@ -190,7 +216,7 @@ impl Recorder {
 pub fn run(spec: &ClothSpec, params: Params, opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let mut sim = Simulation::new(params, opts.threads);
     let p = sim.params().clone();
-    let mut rec = Recorder::create(&opts.out, &sim)?;
+    let mut rec = Recorder::create(&opts.out, &sim)?.with_caches(&sim, &opts.caches);
     let bar = progress_bar(opts.progress, p.steps);
     let mut status = RunStatus::Finished;
     let mut error: Option<SimError> = None;
@@ -217,6 +243,34 @@ pub fn run(spec: &ClothSpec, params: Params, opts: &RunOptions) -> anyhow::Resul
         status = RunStatus::Diverged;
     }
     rec.finish(spec, &sim, status, error.map(|e| e.to_string()))
+}
+
+/// Write the mesh caches of a finished run into `out`.
+pub fn write_caches(out: &Path, cache: &MeshCache, formats: &[CacheFormat]) -> anyhow::Result<()> {
+    for f in formats {
+        let files: Vec<(&str, Vec<u8>)> = match f {
+            CacheFormat::Usda => vec![("cloth.usda", usda_text(cache).into_bytes())],
+            CacheFormat::Glb => vec![("cloth.glb", glb_bytes(cache))],
+            CacheFormat::Obj => {
+                let last = cache.frames.last().unwrap_or(&cache.rest);
+                vec![
+                    (
+                        "rest.obj",
+                        obj_text("telar: the rest shape", &cache.rest, &cache.triangles)
+                            .into_bytes(),
+                    ),
+                    (
+                        "last.obj",
+                        obj_text("telar: the last frame", last, &cache.triangles).into_bytes(),
+                    ),
+                ]
+            }
+        };
+        for (name, bytes) in files {
+            write_atomic(&out.join(name), &bytes).with_context(|| ctx(out, name))?;
+        }
+    }
+    Ok(())
 }
 
 fn ctx(out: &Path, name: &str) -> String {

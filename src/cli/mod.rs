@@ -87,6 +87,10 @@ pub enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Mesh caches to write beside the trajectory, comma-separated:
+        /// usda (cloth.usda), glb (cloth.glb), obj (rest.obj, last.obj).
+        #[arg(long, value_delimiter = ',')]
+        format: Vec<String>,
     },
     /// The rest shape of a spec, found by minimising its energy (no
     /// stepping): equilibrium.xyz and equilibrium.json.
@@ -159,7 +163,8 @@ pub fn main(cli: Cli) -> ExitCode {
             out,
             threads,
             quiet,
-        } => run_command::run(&spec, out, threads, quiet),
+            format,
+        } => run_command::run(&spec, out, threads, quiet, &format),
         Command::Equilibrium {
             spec,
             out,

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use crate::batch::run::{RunOptions, RunStatus};
 use crate::cloth::{ClothSpec, Params};
+use crate::io::mesh_cache::{CacheFormat, MAX_CACHE_VALUES};
 
 /// Exit code of a spec that does not validate (or cannot be read).
 pub const EXIT_BAD_SPEC: u8 = 2;
@@ -29,15 +30,44 @@ pub(super) fn load(path: &Path) -> Result<(ClothSpec, Params), ExitCode> {
     })
 }
 
-pub fn run(spec_path: &Path, out: PathBuf, threads: Option<usize>, quiet: bool) -> ExitCode {
+pub fn run(
+    spec_path: &Path,
+    out: PathBuf,
+    threads: Option<usize>,
+    quiet: bool,
+    formats: &[String],
+) -> ExitCode {
+    let mut caches = Vec::new();
+    for name in formats {
+        match CacheFormat::from_name(name.trim()) {
+            Ok(f) if !caches.contains(&f) => caches.push(f),
+            Ok(_) => {}
+            Err(e) => {
+                eprintln!("error: --format: {e}");
+                return ExitCode::from(EXIT_BAD_SPEC);
+            }
+        }
+    }
     let (spec, params) = match load(spec_path) {
         Ok(x) => x,
         Err(code) => return code,
     };
+    if !caches.is_empty() {
+        let frames = params.steps / params.record_every + 2;
+        let values = frames as usize * params.particles() * 3;
+        if values > MAX_CACHE_VALUES {
+            eprintln!(
+                "error: --format: {frames} frames of {} particles is {values} values, more than the {MAX_CACHE_VALUES} a mesh cache holds; record fewer frames (run.record_interval) or write the trajectory only",
+                params.particles()
+            );
+            return ExitCode::from(EXIT_BAD_SPEC);
+        }
+    }
     let opts = RunOptions {
         out,
         threads: threads.unwrap_or_else(super::default_threads),
         progress: !quiet && std::io::stderr().is_terminal(),
+        caches,
     };
     match crate::batch::run::run(&spec, params, &opts) {
         Ok(summary) => {
@@ -75,12 +105,23 @@ pub fn validate(spec_path: &Path) -> ExitCode {
         Err(code) => return code,
     };
     let bound = p.stable_dt();
+    let cloth = match &p.surface {
+        Some(s) => format!(
+            "a mesh of {} vertices, {} triangles, {} springs",
+            s.vertices.len(),
+            s.triangles.len(),
+            s.links.len()
+        ),
+        None => format!(
+            "{} x {} particles, topology {}",
+            p.nx,
+            p.ny,
+            p.topology.neighbours()
+        ),
+    };
     println!(
-        "ok: {} x {} particles, {} pinned, topology {}, {} at dt = {:e} s (stable below {:.4e} s: {}), {} steps, a frame every {} steps",
-        p.nx,
-        p.ny,
+        "ok: {cloth}, {} pinned, {} at dt = {:e} s (stable below {:.4e} s: {}), {} steps, a frame every {} steps",
         p.pins.len(),
-        p.topology.neighbours(),
         p.method.name(),
         p.dt,
         bound.dt_max,

@@ -1,12 +1,16 @@
 //! Bytes <-> domain types: extended XYZ trajectories, CSV series, JSON
-//! summaries. Writers never leave a half-written record behind.
+//! summaries, mesh caches (USD, glTF, OBJ). Writers never leave a half-written record behind.
 
 pub mod atomic;
 pub mod checkpoint_file;
 pub mod csv;
 pub mod frame_codec;
+pub mod glb;
 pub mod json;
+pub mod mesh_cache;
+pub mod obj_out;
 pub mod timestamp;
+pub mod usda;
 pub mod xyz;
 
 use std::fmt::Write as _;

@@ -5,5 +5,6 @@
 mod common;
 
 mod frame_fixture;
+mod mesh_cli;
 mod replay_cli;
 mod run_cli;

@@ -58,6 +58,7 @@ fn two_runs_of_a_spec_write_byte_identical_files_whatever_the_threads() {
             out: dir.path().to_path_buf(),
             threads: 1 + n % 2,
             progress: false,
+            caches: Vec::new(),
         };
         run(&s, params.clone(), &opts).expect("run");
     }
