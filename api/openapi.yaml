@@ -2263,7 +2263,8 @@ components:
         (JSON has no NaN or Infinity; `1e999` is refused), and dimensional
         inputs (mass, stiffness, damping, spacing, times...) are at most
         1e9 in magnitude.
-      required: [version, grid, springs]
+        Give `grid` or `mesh`, not both.
+      required: [version, springs]
       additionalProperties: false
       properties:
         version:
@@ -2272,9 +2273,11 @@ components:
           const: 1
         grid:
           $ref: '#/components/schemas/GridSpec'
+        mesh:
+          $ref: '#/components/schemas/MeshSpec'
         particle_mass:
           type: number
-          description: Mass of every particle, kg. Above 0.
+          description: Mass of every particle (every vertex of a mesh), kg. Above 0.
           exclusiveMinimum: 0
           default: 1
         springs:
@@ -2635,11 +2638,143 @@ components:
           description: Symmetric bound per component, `|u_c| <= max_c`, m/s. Each 0 or more.
           example: [4.0, 1.0, 3.0]
 
-    PinSpec:
+    MeshSpec:
       type: object
-      description: 'Particles held fixed at t = 0: a preset, explicit points, or both (their union). Default none.'
+      description: |
+        A triangle mesh as the cloth (docs/meshes.md). One source: `obj`,
+        `gltf`, `vertices` with `triangles`, or `builtin`. Structural
+        springs on its edges, bending springs across its interior edges
+        (unless `bending` is `none`, or `springs` gives them pair by pair).
+        A bad mesh is refused naming the problem and where: a triangle
+        index out of range, a degenerate or repeated triangle, an edge of
+        more than two triangles, triangles wound against each other, a
+        vertex in no triangle, a non-finite coordinate, an OBJ line that
+        does not read. At most 1 048 576 vertices, 2 097 152 triangles,
+        and 32 MiB of OBJ text or base64.
       additionalProperties: false
       properties:
+        obj:
+          type: string
+          description: Wavefront OBJ text (`v`, `f`; `g`/`o` name vertex groups; polygons are fanned).
+        gltf:
+          type: string
+          description: A binary glTF 2.0 file (.glb), base64; every triangle primitive, each mesh's name a group.
+        vertices:
+          type: array
+          description: Vertex positions, m.
+          items:
+            $ref: '#/components/schemas/Vec3'
+        triangles:
+          type: array
+          description: Vertex indices (0-based) of each triangle, counter-clockwise seen from the side the normal points to.
+          items:
+            type: array
+            items: { type: integer, minimum: 0 }
+            minItems: 3
+            maxItems: 3
+        groups:
+          type: object
+          description: Named vertex groups of explicit vertices, for `pins.groups`.
+          additionalProperties:
+            type: array
+            items: { type: integer, minimum: 0 }
+        builtin:
+          type: string
+          description: |
+            A shape telar makes, in the x-z plane facing +y: `rectangle`
+            (`size`, corner at the origin; groups top, corners), `disc`
+            (`radius`; rim, center), `annulus` (`radius`, `inner_radius`;
+            inner, outer), `rectangle_with_hole` (`size`, `inner_radius`;
+            top, hole), `tube` (`radius`, `length` along -y; top, bottom),
+            `panels` (a garment's front and back, `size` = hem width and
+            height, in the x-y plane; front, back, front_top, back_top).
+          enum: [rectangle, disc, annulus, rectangle_with_hole, tube, panels]
+        size:
+          type: array
+          description: Width and depth (or height) of a builtin shape, m.
+          items: { type: number, exclusiveMinimum: 0 }
+          minItems: 2
+          maxItems: 2
+        radius:
+          type: number
+          description: Radius of a builtin disc, annulus or tube, m.
+          exclusiveMinimum: 0
+        inner_radius:
+          type: number
+          description: Inner radius of a builtin annulus, or of the hole, m.
+          exclusiveMinimum: 0
+        length:
+          type: number
+          description: Length of a builtin tube, m.
+          exclusiveMinimum: 0
+        spacing:
+          type: number
+          description: Edge length a builtin shape aims at, m. Default 0.05.
+          exclusiveMinimum: 0
+        transform:
+          type: object
+          description: Scale, then rotate (degrees about x, then y, then z), then translate.
+          additionalProperties: false
+          properties:
+            translate: { $ref: '#/components/schemas/Vec3' }
+            rotate: { $ref: '#/components/schemas/Vec3' }
+            scale: { type: number, exclusiveMinimum: 0, default: 1 }
+        bending:
+          type: string
+          description: '`springs`: a bend-family spring across each interior edge, between the two opposite vertices; `none`: edges only.'
+          enum: [springs, none]
+          default: springs
+        springs:
+          type: object
+          description: Springs pair by pair, by family, instead of those the triangles make; rest lengths from the vertices.
+          additionalProperties: false
+          properties:
+            structural: { $ref: '#/components/schemas/VertexPairs' }
+            shear: { $ref: '#/components/schemas/VertexPairs' }
+            bend: { $ref: '#/components/schemas/VertexPairs' }
+      example:
+        builtin: disc
+        radius: 0.5
+        spacing: 0.05
+        transform: { translate: [0, 0.32, 0] }
+
+    VertexPairs:
+      type: array
+      items:
+        type: array
+        items: { type: integer, minimum: 0 }
+        minItems: 2
+        maxItems: 2
+
+    PinSpec:
+      type: object
+      description: 'Particles held fixed at t = 0, the union of what is given: on a grid a preset and explicit points; on a mesh vertices, groups, a box and a sphere. Default none.'
+      additionalProperties: false
+      properties:
+        vertices:
+          type: array
+          description: Meshes only; vertex indices.
+          items: { type: integer, minimum: 0 }
+        groups:
+          type: array
+          description: Meshes only; every vertex of these named groups.
+          items: { type: string }
+        inside_box:
+          type: object
+          description: Meshes only; every vertex inside this box at t = 0 (it must hold one).
+          required: [min, max]
+          additionalProperties: false
+          properties:
+            min: { $ref: '#/components/schemas/Vec3' }
+            max: { $ref: '#/components/schemas/Vec3' }
+        inside_sphere:
+          type: object
+          description: Meshes only; every vertex inside this sphere at t = 0 (it must hold one).
+          required: [center, radius]
+          additionalProperties: false
+          properties:
+            center: { $ref: '#/components/schemas/Vec3' }
+            radius: { type: number, exclusiveMinimum: 0 }
         preset:
           $ref: '#/components/schemas/PinPreset'
         points:

@@ -96,5 +96,5 @@ node tests/e2e/validate_glb.mjs "$tmp/mesh/cloth.glb" 331
 # (d) The browser viewer, end to end, against the server just built.
 if [[ $lint_and_test == 1 ]]; then
     step "viewer end-to-end test (tests/e2e, headless chromium)"
-    TELAR_BIN=target/debug/telar node --test tests/e2e/lod.test.mjs tests/e2e/region.test.mjs tests/e2e/charts.test.mjs tests/e2e/frame_codec.test.mjs tests/e2e/viewer.test.mjs tests/e2e/auth.test.mjs
+    TELAR_BIN=target/debug/telar node --test tests/e2e/lod.test.mjs tests/e2e/region.test.mjs tests/e2e/charts.test.mjs tests/e2e/frame_codec.test.mjs tests/e2e/viewer.test.mjs tests/e2e/auth.test.mjs tests/e2e/mesh.test.mjs
 fi

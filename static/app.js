@@ -132,8 +132,9 @@ function onMessage(m) {
       telar.hello = m;
       noteStatus(m.status, null, m.step);
       telar.pinned = m.pinned;
-      const g = m.spec.grid;
-      view.setup(m.grid.nx, m.grid.ny, m.triangles, m.pinned, g.orientation, g.spacing, m.spec.obstacles);
+      // A mesh has no grid: it lies as its vertices say.
+      const g = m.spec.grid || { orientation: "horizontal", spacing: 0 };
+      view.setup(m.grid.nx, m.grid.ny, m.triangles, m.pinned, g.orientation, g.spacing, m.spec.obstacles, m.extent);
       controls.hello(m);
       break;
     }

@@ -200,25 +200,45 @@ function softwareWebGL() {
   return /swiftshader|llvmpipe|software/i.test(String(name));
 }
 
+// Calls f(lo, hi) for each edge of each triangle, in the list's order.
+function eachEdge(tri, f) {
+  for (let t = 0; t < tri.length; t += 3) {
+    for (let e = 0; e < 3; e++) {
+      const a = tri[t + e];
+      const b = tri[t + ((e + 1) % 3)];
+      f(Math.min(a, b), Math.max(a, b));
+    }
+  }
+}
+
+// Every edge of a triangle list, once (a triangle mesh's springs along
+// its triangles).
+export function edgeLines(tri) {
+  const seen = new Set();
+  const out = [];
+  eachEdge(tri, (lo, hi) => {
+    const key = lo * 4294967296 + hi;
+    if (!seen.has(key)) {
+      seen.add(key);
+      out.push(lo, hi);
+    }
+  });
+  return new Uint32Array(out);
+}
+
 // The grid lines (edges along i or j, not the diagonals) of a triangle list
 // on rows of nx particles, each once.
 export function gridLines(tri, nx) {
   const seen = new Set();
   const out = [];
-  for (let t = 0; t < tri.length; t += 3) {
-    for (let e = 0; e < 3; e++) {
-      const a = tri[t + e];
-      const b = tri[t + ((e + 1) % 3)];
-      const lo = Math.min(a, b);
-      const hi = Math.max(a, b);
-      const d = hi - lo;
-      const along = (d === 1 && hi % nx !== 0) || d === nx;
-      if (along && !seen.has(lo * 4 + (d === 1 ? 0 : 1))) {
-        seen.add(lo * 4 + (d === 1 ? 0 : 1));
-        out.push(lo, hi);
-      }
+  eachEdge(tri, (lo, hi) => {
+    const d = hi - lo;
+    const along = (d === 1 && hi % nx !== 0) || d === nx;
+    if (along && !seen.has(lo * 4 + (d === 1 ? 0 : 1))) {
+      seen.add(lo * 4 + (d === 1 ? 0 : 1));
+      out.push(lo, hi);
     }
-  }
+  });
   return new Uint32Array(out);
 }
 
@@ -255,7 +275,10 @@ export class ClothGL {
     this.indexType = n <= 65536 ? gl.UNSIGNED_SHORT : gl.UNSIGNED_INT;
     this.Index = Index;
     this.tri = new Index(triangles);
-    this.fullTriangles = 2 * Math.max(0, nx - 1) * Math.max(0, ny - 1);
+    // A triangle mesh comes as one row of vertices with triangles.
+    this.surface = ny === 1 && triangles.length > 0;
+    this.side = this.surface ? Math.sqrt(n) : Math.max(nx, ny);
+    this.fullTriangles = this.surface ? 0 : 2 * Math.max(0, nx - 1) * Math.max(0, ny - 1);
     // Only dense cloths are simplified (draw()).
     this.lod = this.fullTriangles >= DENSE_TRIANGLES ? new AdaptiveMesh(nx, ny) : null;
     this.positions = new Float32Array(3 * n);
@@ -271,7 +294,7 @@ export class ClothGL {
         if (j + 1 < ny) grid.push(k, k + nx);
       }
     }
-    const lines = new Uint32Array(grid);
+    const lines = this.surface ? edgeLines(this.tri) : new Uint32Array(grid);
     this.lineCount = lines.length;
     const buf = (target, data, usage) => {
       const b = gl.createBuffer();
@@ -389,7 +412,7 @@ export class ClothGL {
     gl.bindVertexArray(this.meshVao);
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.triBuf);
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, this.tri, gl.STATIC_DRAW);
-    const lines = gridLines(this.tri, this.nx);
+    const lines = this.surface ? edgeLines(this.tri) : gridLines(this.tri, this.nx);
     this.lineCount = lines.length;
     gl.bindVertexArray(this.lineVao);
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, this.lineBuf);
@@ -513,7 +536,7 @@ export class ClothGL {
     const W = s.width, H = s.height;
     // Pinned particles' markers are the largest thing drawn around a
     // particle: 2.2 times the point size across.
-    const size = Math.max(2, Math.min(8, (0.25 * H) / Math.max(this.nx || 1, this.ny || 1)));
+    const size = Math.max(2, Math.min(8, (0.25 * H) / Math.max(this.side || 1, 1)));
     let r = { x: 0, y: 0, w: W, h: H };
     // Obstacles reach beyond the cloth (a floor, all of the view).
     if (!s.whole && this.n && s.vp && !this.solids.length) {

@@ -59,6 +59,63 @@ const fabric = (mass, stiffness, topology, damping, damper) =>
     integrator: { method: "beeman", dt: 5e-4 },
   });
 
+// Triangle meshes telar makes (docs/meshes.md), 5 g a vertex at spacing
+// 0.05 m (2 kg/m^2 or so), k = 100 N/m. A vertex has at most about 12
+// springs (6 edges, 6 bends): k_max = 1200 N/m, omega_max = 693 rad/s,
+// dt < 2.5e-3 s; dt = 1e-3 s.
+const shape = (mesh, over) =>
+  base({
+    mesh: { spacing: 0.05, ...mesh },
+    particle_mass: 0.005,
+    springs: { stiffness: 100, damper: 0 },
+    damping: 0.002,
+    ...over,
+  });
+// Turns a shape from the x-z plane into x-y, its z = 0 edge on top.
+const upright = { rotate: [90, 0, 0] };
+
+export const MESH_PRESETS = [
+  {
+    id: "mesh-disc-sphere",
+    label: "Mesh: a disc draped over a sphere",
+    spec: shape(
+      { builtin: "disc", radius: 0.5, transform: { translate: [0, 0.32, 0] } },
+      { obstacles: [{ shape: "sphere", center: [0, 0, 0], radius: 0.3, thickness: 0.01, friction: 0.3 }] },
+    ),
+  },
+  {
+    id: "mesh-flag-hole",
+    label: "Mesh: a flag with a hole, on its pole",
+    spec: shape(
+      { builtin: "rectangle_with_hole", size: [1.2, 0.8], inner_radius: 0.15, transform: upright },
+      {
+        pins: { inside_box: { min: [-0.01, -1, -0.01], max: [0.01, 0.01, 0.01] } },
+        wind: { viscosity: 0.01, velocity: [2.0, 0.0, 1.0] },
+      },
+    ),
+  },
+  {
+    id: "mesh-sleeve",
+    label: "Mesh: a sleeve (tube) hung by its top",
+    spec: shape({ builtin: "tube", radius: 0.15, length: 0.6 }, { pins: { groups: ["top"] } }),
+  },
+  {
+    id: "mesh-panels",
+    label: "Mesh: a garment's front and back panels",
+    spec: shape({ builtin: "panels", size: [0.6, 0.7] }, { pins: { groups: ["front_top", "back_top"] } }),
+  },
+  {
+    id: "mesh-annulus",
+    label: "Mesh: an annulus held by its inner rim",
+    spec: shape({ builtin: "annulus", radius: 0.5, inner_radius: 0.15 }, { pins: { groups: ["inner"] } }),
+  },
+  {
+    id: "mesh-rectangle",
+    label: "Mesh: a curtain (rectangle) hung by its top",
+    spec: shape({ builtin: "rectangle", size: [1.0, 1.0], transform: upright }, { pins: { groups: ["top"] } }),
+  },
+];
+
 export const PRESETS = [
   {
     id: "two-corners",
@@ -151,4 +208,5 @@ export const PRESETS = [
       pins: { preset: "top_edge" },
     }),
   },
+  ...MESH_PRESETS,
 ];

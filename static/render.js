@@ -104,7 +104,8 @@ export class ClothView {
   }
 
   // A new cloth (from `hello`), with the spec's obstacles (may be absent).
-  setup(nx, ny, triangles, pinned, orientation, spacing, obstacles) {
+  // `extent` (m): the cloth's largest side at rest.
+  setup(nx, ny, triangles, pinned, orientation, spacing, obstacles, extent) {
     const n = nx * ny;
     this.nx = nx;
     this.ny = ny;
@@ -114,7 +115,7 @@ export class ClothView {
     this.positions = new Float32Array(3 * n);
     this.strain = new Float32Array(n);
     this.drawing.setup(nx, ny, triangles);
-    this.drawing.setObstacles(obstacleMeshes(obstacles, spacing * Math.max(nx, ny)));
+    this.drawing.setObstacles(obstacleMeshes(obstacles, extent ?? spacing * Math.max(nx, ny)));
     this.time = 0;
     this.setPinned(pinned);
     this.fitted = false;

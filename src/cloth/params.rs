@@ -180,6 +180,25 @@ impl Params {
         self.nx * self.ny
     }
 
+    /// The cloth's largest side at rest, m: the grid's, or the largest
+    /// side of a mesh's bounding box.
+    pub fn extent(&self) -> f64 {
+        match &self.surface {
+            Some(s) => (0..3)
+                .map(|c| {
+                    let (lo, hi) = s
+                        .vertices
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                            (l.min(v[c]), h.max(v[c]))
+                        });
+                    hi - lo
+                })
+                .fold(0.0, f64::max),
+            None => self.spacing * (self.nx.max(self.ny) - 1) as f64,
+        }
+    }
+
     /// The explicit stability bound of this cloth and integrator.
     pub fn stable_dt(&self) -> StableDt {
         if let Some(surface) = &self.surface {

@@ -210,6 +210,7 @@ fn hello(session: &Session) -> Value {
         "mode": session.mode,
         "grid": { "nx": session.nx, "ny": session.ny },
         "particles": session.particles(),
+        "extent": session.extent,
         "triangles": triangles,
         "pinned": live.pinned,
         "broken_springs": live.broken_springs,

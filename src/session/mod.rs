@@ -452,6 +452,8 @@ pub struct Session {
     pub fps: f64,
     pub nx: usize,
     pub ny: usize,
+    /// The cloth's largest side at rest, m.
+    pub extent: f64,
     /// Where its recording goes, if it records.
     pub recording: Option<PathBuf>,
     /// `DATA_DIR/sessions/<id>/`: its log (and recording).

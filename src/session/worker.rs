@@ -104,6 +104,7 @@ pub(super) fn start(start: Start) -> Arc<Session> {
         fps: req.fps,
         nx: params.nx,
         ny: params.ny,
+        extent: params.extent(),
         recording: recording.clone(),
         folder: folder.clone(),
         replay_of: logged.replay_of.clone(),

@@ -67,7 +67,11 @@ async fn the_rest_shape_comes_back_with_its_energies_and_bad_input_names_the_fie
             json!({ "spec": spec(), "max_iterations": 0 }),
             "max_iterations",
         ),
-        (json!({ "spec": { "version": 1 } }), "spec.grid"),
+        (json!({ "spec": { "version": 1 } }), "spec.springs"),
+        (
+            json!({ "spec": { "version": 1, "springs": { "stiffness": 10.0 } } }),
+            "spec.grid",
+        ),
         (json!({ "spec": spec(), "extra": 1 }), "extra"),
     ];
     for (body, field) in cases {

@@ -14,6 +14,7 @@ mod contract;
 mod cross_site;
 mod equilibrium;
 mod kill;
+mod meshes;
 mod openapi;
 mod replay;
 mod replicas;
