@@ -1554,6 +1554,65 @@ paths:
                 $ref: '#/components/schemas/Error'
               example:
                 error: { code: not_found, field: name, message: 'run s1 has no file "x.csv": it has no such file' }
+  /api/v1/runs/{id}/cache/{name}:
+    parameters:
+      - $ref: '#/components/parameters/RunId'
+      - name: name
+        in: path
+        required: true
+        description: '`cloth.usda`, `cloth.glb`, `rest.obj`, `last.obj` or `frame-N.obj` (N from 0).'
+        schema:
+          type: string
+          example: cloth.glb
+    get:
+      tags: [runs]
+      operationId: getRunCache
+      summary: A finished run's mesh cache
+      description: |
+        Made on request from the run's folder (its spec's triangles and
+        rest shape, its `trajectory.xyz` frames), as `telar export` makes
+        it: USD text with a time sample of points per frame, a binary glTF
+        whose motion is a morph-target animation (at most 1000 frames), or
+        an OBJ of the rest shape, the last frame or frame N. Sent with
+        `Content-Disposition: attachment; filename="{id}-{name}"`. A run of
+        more than 16 777 216 position values (frames x particles x 3) is
+        refused (422 `too_large`).
+      responses:
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '403':
+          $ref: '#/components/responses/Forbidden'
+        '429':
+          $ref: '#/components/responses/TooMany'
+        '200':
+          description: The cache.
+          content:
+            model/vnd.usda:
+              schema: { type: string }
+            model/gltf-binary:
+              schema: { type: string, contentEncoding: binary }
+            model/obj:
+              schema: { type: string }
+        '404':
+          description: No such run, no such cache name, or no such frame.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              example:
+                error: { code: not_found, field: name, message: 'no cache "x.fbx": the caches are cloth.usda, cloth.glb, rest.obj, last.obj or frame-N.obj' }
+        '409':
+          description: The run has not ended, or its folder does not read (`not_finished`, `unreadable`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '422':
+          description: More frames than a cache holds (`too_large`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /api/v1/studies:
     get:
       tags: [studies]

@@ -246,7 +246,12 @@ pub fn run(spec: &ClothSpec, params: Params, opts: &RunOptions) -> anyhow::Resul
 }
 
 /// Write the mesh caches of a finished run into `out`.
-pub fn write_caches(out: &Path, cache: &MeshCache, formats: &[CacheFormat]) -> anyhow::Result<()> {
+pub fn write_caches(
+    out: &Path,
+    cache: &MeshCache,
+    formats: &[CacheFormat],
+) -> anyhow::Result<Vec<String>> {
+    let mut names = Vec::new();
     for f in formats {
         let files: Vec<(&str, Vec<u8>)> = match f {
             CacheFormat::Usda => vec![("cloth.usda", usda_text(cache).into_bytes())],
@@ -268,9 +273,10 @@ pub fn write_caches(out: &Path, cache: &MeshCache, formats: &[CacheFormat]) -> a
         };
         for (name, bytes) in files {
             write_atomic(&out.join(name), &bytes).with_context(|| ctx(out, name))?;
+            names.push(name.to_string());
         }
     }
-    Ok(())
+    Ok(names)
 }
 
 fn ctx(out: &Path, name: &str) -> String {

@@ -2,9 +2,10 @@
 //! `study`, `replay`, `token`, `bench`.
 
 mod bench_command;
-mod bench_workload;
+pub mod bench_workload;
 mod data_args;
 mod equilibrium_command;
+mod export_command;
 mod healthcheck_command;
 mod load_command;
 mod replay_command;
@@ -116,6 +117,8 @@ pub enum Command {
     Replay(replay_command::ReplayArgs),
     /// The API tokens of `telar serve --auth tokens`: create, list, revoke.
     Token(token_command::TokenArgs),
+    /// Mesh caches (USD, glTF, OBJ) of a finished run's folder.
+    Export(export_command::ExportArgs),
     /// Check a spec and print what it describes, or what is wrong with it.
     Validate {
         /// The cloth spec (JSON).
@@ -172,6 +175,7 @@ pub fn main(cli: Cli) -> ExitCode {
             max_iterations,
         } => equilibrium_command::equilibrium(&spec, out, tolerance, max_iterations),
         Command::Validate { spec } => run_command::validate(&spec),
+        Command::Export(a) => export_command::run(&a),
         Command::Study(args) => study_command::study(args),
         Command::Replay(args) => replay_command::replay(args),
         Command::Token(args) => token_command::token(args),

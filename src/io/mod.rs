@@ -12,6 +12,7 @@ pub mod obj_out;
 pub mod timestamp;
 pub mod usda;
 pub mod xyz;
+pub mod xyz_read;
 
 use std::fmt::Write as _;
 

@@ -19,6 +19,9 @@ pub fn content_type(name: &str) -> &'static str {
         Some("md") => "text/markdown",
         Some("json") => "application/json",
         Some("jsonl") => "application/jsonl",
+        Some("usda") => "model/vnd.usda",
+        Some("glb") => "model/gltf-binary",
+        Some("obj") => "model/obj",
         _ => "application/octet-stream",
     }
 }

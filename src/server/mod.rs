@@ -4,6 +4,7 @@
 
 mod assets;
 pub mod auth;
+mod cache_route;
 mod equilibrium_route;
 mod error;
 mod file_download;

@@ -19,7 +19,7 @@ use super::auth::Who;
 use super::json_body::{ApiJson, body_text, parse_body};
 use super::offload::blocking;
 use super::replica::ReplicaView;
-use super::{ApiError, AppState, equilibrium_route, runs_route, studies, ws};
+use super::{ApiError, AppState, cache_route, equilibrium_route, runs_route, studies, ws};
 use crate::session::run_log;
 use crate::session::{
     Ack, Control, CreateRequest, DragTo, ForkRequest, GridPoint, Live, Mode, ReplayRequest,
@@ -76,6 +76,11 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
             "get",
             "/api/v1/runs/{id}/files/{name}",
             get(runs_route::file),
+        ),
+        (
+            "get",
+            "/api/v1/runs/{id}/cache/{name}",
+            get(cache_route::cache),
         ),
         ("get", "/api/v1/studies", get(studies::list)),
         ("post", "/api/v1/studies", post(studies::create)),

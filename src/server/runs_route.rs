@@ -193,7 +193,7 @@ pub async fn list(
     Ok(Json(json!({ "runs": runs, "next_cursor": next.flatten() })))
 }
 
-async fn find(state: &AppState, id: &str) -> Result<RunRecord, ApiError> {
+pub(super) async fn find(state: &AppState, id: &str) -> Result<RunRecord, ApiError> {
     let store = Arc::clone(&state.store);
     let wanted = id.to_string();
     blocking(move || store.get(&wanted))

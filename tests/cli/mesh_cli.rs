@@ -162,3 +162,42 @@ fn bad_meshes_and_formats_exit_2_naming_the_problem() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown format \"fbx\""));
 }
+
+#[test]
+fn export_makes_the_caches_of_a_finished_run_folder() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = spec_with(
+        dir.path(),
+        json!({"builtin": "annulus", "radius": 0.3, "inner_radius": 0.1, "spacing": 0.05}),
+        json!({"groups": ["inner"]}),
+    );
+    let run = dir.path().join("run");
+    let run_s = run.to_str().unwrap_or_default();
+    let o = telar(&["run", &spec, "--out", run_s, "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let caches = dir.path().join("caches");
+    let caches_s = caches.to_str().unwrap_or_default();
+    let o = telar(&["export", run_s, "--frame", "2", "--out", caches_s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in [
+        "cloth.usda",
+        "cloth.glb",
+        "rest.obj",
+        "last.obj",
+        "frame-2.obj",
+    ] {
+        assert!(caches.join(name).is_file(), "{name}");
+    }
+    let frame = std::fs::read_to_string(caches.join("frame-2.obj")).expect("obj");
+    assert!(
+        frame.starts_with("# telar: frame 2, t = 0.02 s"),
+        "{}",
+        &frame[..40]
+    );
+    let o = telar(&["export", run_s, "--frame", "99", "--out", caches_s]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--frame 99: the run has frames 0 to 5"));
+    let o = telar(&["export", dir.path().to_str().unwrap_or_default()]);
+    assert_eq!(o.status.code(), Some(2), "a folder that is no run");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("summary.json"));
+}

@@ -128,3 +128,78 @@ async fn a_builtin_mesh_runs_as_a_session_and_bad_meshes_are_named() {
     }
     let _ = server.shutdown.send(true);
 }
+
+#[tokio::test]
+async fn a_recorded_mesh_run_gives_its_caches_over_rest() {
+    let server = common::serve_in_process(Limits::default()).await;
+    let base = format!("http://{}/api/v1", server.addr);
+    let c = reqwest::Client::new();
+    let mut body = session(json!({ "builtin": "rectangle", "size": [0.3, 0.3], "spacing": 0.1 }));
+    body["spec"]["run"] = json!({ "duration": 0.05, "record_interval": 0.01 });
+    body["mode"] = json!("batch");
+    body["record"] = json!(true);
+    let (status, made) = send(
+        &c,
+        reqwest::Method::POST,
+        format!("{base}/sessions"),
+        Some(&body),
+    )
+    .await;
+    assert_eq!(status, 201, "{made}");
+    let id = made["id"].as_str().expect("an id").to_string();
+    let url = |name: &str| format!("{base}/runs/{id}/cache/{name}");
+    // Before it ends (or once it has), never a half-made cache.
+    let mut ended = false;
+    for _ in 0..200 {
+        let r = c
+            .get(format!("{base}/runs/{id}"))
+            .send()
+            .await
+            .expect("get");
+        let v: Value = r.json().await.unwrap_or(Value::Null);
+        if v["status"] == "finished" {
+            ended = true;
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
+    assert!(ended, "the run ends");
+    let r = c.get(url("cloth.glb")).send().await.expect("glb");
+    assert_eq!(r.status().as_u16(), 200);
+    assert_eq!(r.headers()["content-type"], "model/gltf-binary");
+    let glb = r.bytes().await.expect("bytes");
+    assert_eq!(&glb[0..4], b"glTF");
+    let usda = c
+        .get(url("cloth.usda"))
+        .send()
+        .await
+        .expect("usda")
+        .text()
+        .await
+        .expect("text");
+    assert_eq!(
+        usda.matches(": [(").count(),
+        6,
+        "a time sample per frame: 0.05 s at 0.01 s"
+    );
+    let obj = c
+        .get(url("frame-3.obj"))
+        .send()
+        .await
+        .expect("obj")
+        .text()
+        .await
+        .expect("text");
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("v ")).count(),
+        16,
+        "4 x 4 vertices"
+    );
+    for (name, status) in [("frame-99.obj", 404), ("cloth.fbx", 404)] {
+        let r = c.get(url(name)).send().await.expect("get");
+        assert_eq!(r.status().as_u16(), status, "{name}");
+        let v: Value = r.json().await.expect("an error body");
+        assert_eq!(v["error"]["field"], "name", "{name}: {v}");
+    }
+    let _ = server.shutdown.send(true);
+}

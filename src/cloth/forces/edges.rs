@@ -10,18 +10,34 @@
 //! difference `d` is exactly `-d` (IEEE subtraction is antisymmetric), so
 //! the length, the factor and the damper's rate are the same bits and the
 //! force is exactly negated; momentum is kept to rounding.
+//!
+//! The links are stored by slot (ELLPACK): slot `s` holds every vertex's
+//! `s`-th link, vertex by vertex, padded with a zero stiffness where a
+//! vertex has fewer. A pass over one slot is then one loop over a range
+//! of vertices with the partner's position gathered, which vectorises
+//! (compiled also for AVX-512 and chosen at run time, as the grid's
+//! kernels are; both round every operation the same, so the bits do not
+//! depend on the choice). Each vertex adds its links in slot order, which
+//! is the spring list's order.
 
 use rayon::prelude::*;
 
 use crate::cloth::mesh::{Links, Mesh, Springs};
 use crate::cloth::state::Field3;
 
-/// A mesh's springs laid out for the gather: per link, its partner, its
-/// spring and that spring's stiffness and rest length.
+/// A mesh's springs laid out for the gather, slot by slot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EdgeSprings {
-    links: Links,
+    n: usize,
+    slots: usize,
+    /// `slots x n`: the partner of vertex `p`'s link in slot `s` at
+    /// `s n + p` (itself in a padding entry).
+    other: Vec<u32>,
+    /// The spring of each entry (`u32::MAX` in padding).
+    spring: Vec<u32>,
+    /// Stiffness of each entry, N/m (0 in padding).
     k: Vec<f64>,
+    /// Rest length of each entry, m (1 in padding).
     rest: Vec<f64>,
     /// Vertices per task.
     chunk: usize,
@@ -32,11 +48,32 @@ pub struct EdgeSprings {
 impl EdgeSprings {
     /// The springs of `mesh` (a triangle mesh), `chunk` vertices per task.
     pub fn new(mesh: &Mesh, links: &Links, chunk: usize) -> Self {
+        let n = links.start.len().saturating_sub(1);
+        let slots = (0..n)
+            .map(|p| (links.start[p + 1] - links.start[p]) as usize)
+            .max()
+            .unwrap_or(0);
         let sp = &mesh.springs;
-        let k = links.spring.iter().map(|&s| sp.k[s as usize]).collect();
-        let rest = links.spring.iter().map(|&s| sp.rest[s as usize]).collect();
+        let mut other: Vec<u32> = (0..slots).flat_map(|_| 0..n as u32).collect();
+        let mut spring = vec![u32::MAX; slots * n];
+        let mut k = vec![0.0; slots * n];
+        let mut rest = vec![1.0; slots * n];
+        for p in 0..n {
+            let (e0, e1) = (links.start[p] as usize, links.start[p + 1] as usize);
+            for (s, e) in (e0..e1).enumerate() {
+                let at = s * n + p;
+                let sid = links.spring[e] as usize;
+                other[at] = links.other[e];
+                spring[at] = links.spring[e];
+                k[at] = sp.k[sid];
+                rest[at] = sp.rest[sid];
+            }
+        }
         Self {
-            links: links.clone(),
+            n,
+            slots,
+            other,
+            spring,
             k,
             rest,
             chunk: chunk.max(1),
@@ -54,8 +91,8 @@ impl EdgeSprings {
         alive: &[bool],
         out: &mut [f64],
     ) {
-        let n = x.len();
-        let [xs, ys, zs] = x.row(0);
+        let n = self.n;
+        let pos = x.row(0);
         let vel = damper.map(|(kd, v)| (kd, v.row(0)));
         let (ox, rest) = out[..3 * n].split_at_mut(n);
         let (oy, oz) = rest.split_at_mut(n);
@@ -66,35 +103,108 @@ impl EdgeSprings {
             .enumerate()
             .for_each(|(t, ((fx, fy), fz))| {
                 let p0 = t * c;
-                for m in 0..fx.len() {
-                    let p = p0 + m;
-                    let (mut ax, mut ay, mut az) = (0.0, 0.0, 0.0);
-                    let (e0, e1) = (
-                        self.links.start[p] as usize,
-                        self.links.start[p + 1] as usize,
-                    );
-                    for e in e0..e1 {
-                        if !alive.is_empty() && !alive[self.links.spring[e] as usize] {
-                            continue;
-                        }
-                        let q = self.links.other[e] as usize;
-                        let dx = xs[q] - xs[p];
-                        let dy = ys[q] - ys[p];
-                        let dz = zs[q] - zs[p];
-                        let l2 = dx * dx + dy * dy + dz * dz;
-                        let l = l2.sqrt();
-                        let mut s = self.k[e] * (l - self.rest[e]) / l;
-                        if let Some((kd, [vx, vy, vz])) = vel {
-                            let rate =
-                                (vx[q] - vx[p]) * dx + (vy[q] - vy[p]) * dy + (vz[q] - vz[p]) * dz;
-                            s += kd * rate / l2;
-                        }
-                        ax += s * dx;
-                        ay += s * dy;
-                        az += s * dz;
+                fx.fill(0.0);
+                fy.fill(0.0);
+                fz.fill(0.0);
+                for s in 0..self.slots {
+                    let at = s * n + p0..s * n + p0 + fx.len();
+                    let slot = Slot {
+                        other: &self.other[at.clone()],
+                        k: &self.k[at.clone()],
+                        rest: &self.rest[at.clone()],
+                    };
+                    if vel.is_none() && alive.is_empty() {
+                        slot_pass(
+                            p0,
+                            pos,
+                            [slot.k, slot.rest],
+                            slot.other,
+                            [&mut *fx, &mut *fy, &mut *fz],
+                        );
+                    } else {
+                        slot_pass_general(
+                            p0,
+                            pos,
+                            vel,
+                            &slot,
+                            &self.spring[at],
+                            alive,
+                            [&mut *fx, &mut *fy, &mut *fz],
+                        );
                     }
-                    (fx[m], fy[m], fz[m]) = (ax, ay, az);
                 }
             });
+    }
+}
+
+/// One slot's entries for a range of vertices.
+struct Slot<'a> {
+    other: &'a [u32],
+    k: &'a [f64],
+    rest: &'a [f64],
+}
+
+/// Add one slot's spring forces (no dampers, nothing broken) to the
+/// vertices `p0..p0 + f.len()`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
+fn slot_pass(p0: usize, pos: [&[f64]; 3], slot: [&[f64]; 2], other: &[u32], f: [&mut [f64]; 3]) {
+    let [xs, ys, zs] = pos;
+    let [fx, fy, fz] = f;
+    let len = fx.len();
+    let n = xs.len();
+    if n == 0 || ys.len() != n || zs.len() != n {
+        return;
+    }
+    let last = n - 1;
+    let [k, rest] = slot;
+    let (other, k, rest) = (&other[..len], &k[..len], &rest[..len]);
+    let (px, py, pz) = (&xs[p0..p0 + len], &ys[p0..p0 + len], &zs[p0..p0 + len]);
+    let (fy, fz) = (&mut fy[..len], &mut fz[..len]);
+    for m in 0..len {
+        // In range by construction; the clamp tells the compiler so.
+        let q = (other[m] as usize).min(last);
+        let dx = xs[q] - px[m];
+        let dy = ys[q] - py[m];
+        let dz = zs[q] - pz[m];
+        let l = (dx * dx + dy * dy + dz * dz).sqrt();
+        let g = k[m] * (l - rest[m]) / l;
+        let s = if k[m] != 0.0 { g } else { 0.0 };
+        fx[m] += s * dx;
+        fy[m] += s * dy;
+        fz[m] += s * dz;
+    }
+}
+
+/// [`slot_pass`] with the dampers (when `vel` is given) and broken springs.
+fn slot_pass_general(
+    p0: usize,
+    pos: [&[f64]; 3],
+    vel: Option<(f64, [&[f64]; 3])>,
+    slot: &Slot<'_>,
+    spring: &[u32],
+    alive: &[bool],
+    f: [&mut [f64]; 3],
+) {
+    let [xs, ys, zs] = pos;
+    let [fx, fy, fz] = f;
+    for m in 0..fx.len() {
+        let live = slot.k[m] != 0.0 && (alive.is_empty() || alive[spring[m] as usize]);
+        if !live {
+            continue;
+        }
+        let (p, q) = (p0 + m, slot.other[m] as usize);
+        let dx = xs[q] - xs[p];
+        let dy = ys[q] - ys[p];
+        let dz = zs[q] - zs[p];
+        let l2 = dx * dx + dy * dy + dz * dz;
+        let l = l2.sqrt();
+        let mut s = slot.k[m] * (l - slot.rest[m]) / l;
+        if let Some((kd, [vx, vy, vz])) = vel {
+            let rate = (vx[q] - vx[p]) * dx + (vy[q] - vy[p]) * dy + (vz[q] - vz[p]) * dz;
+            s += kd * rate / l2;
+        }
+        fx[m] += s * dx;
+        fy[m] += s * dy;
+        fz[m] += s * dz;
     }
 }
