@@ -2778,6 +2778,10 @@ components:
             translate: { $ref: '#/components/schemas/Vec3' }
             rotate: { $ref: '#/components/schemas/Vec3' }
             scale: { type: number, exclusiveMinimum: 0, default: 1 }
+        areal_density:
+          type: number
+          description: Mass per area, kg/m², lumped to the vertices (a third of each triangle's area to each of its corners), instead of `particle_mass` for every vertex.
+          exclusiveMinimum: 0
         bending:
           type: string
           description: '`springs`: a bend-family spring across each interior edge, between the two opposite vertices; `none`: edges only.'

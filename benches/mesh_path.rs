@@ -11,38 +11,11 @@
 use std::time::Instant;
 
 use telar::cli::bench_workload::workload;
-use telar::cloth::shape::{MeshSpec, SpringPairs};
-use telar::cloth::spec::{ClothSpec, GridSpec, Method, PinSpec};
+use telar::cloth::spec::{ClothSpec, Method};
 use telar::cloth::{Params, Simulation};
 
 fn as_mesh(grid: &ClothSpec) -> ClothSpec {
-    let g = Simulation::new(Params::from_spec(grid).expect("valid"), 1);
-    let mesh = g.mesh();
-    let mut pairs = SpringPairs::default();
-    for s in 0..mesh.springs.len() {
-        let pair = [mesh.springs.a[s], mesh.springs.b[s]];
-        match mesh.springs.family[s].index() {
-            0 => pairs.structural.push(pair),
-            1 => pairs.shear.push(pair),
-            _ => pairs.bend.push(pair),
-        }
-    }
-    let mut spec = grid.clone();
-    spec.grid = GridSpec::default();
-    spec.mesh = Some(MeshSpec {
-        vertices: Some(mesh.x0.iter().map(Into::into).collect()),
-        triangles: Some(mesh.triangles.clone()),
-        springs: Some(pairs),
-        ..MeshSpec::default()
-    });
-    spec.pins = PinSpec {
-        vertices: (0..mesh.particles())
-            .filter(|&q| mesh.pinned[q])
-            .map(|q| q as u32)
-            .collect(),
-        ..PinSpec::default()
-    };
-    spec
+    telar::cloth::mesh::grid_as_mesh(grid).expect("a valid grid")
 }
 
 /// Best particle-steps per second of 5 runs of `steps` steps.

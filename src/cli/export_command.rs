@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use crate::batch::cache_export::{ExportError, export};
-use crate::io::mesh_cache::CacheFormat;
+use crate::io::mesh_cache::formats_of;
 
 use super::run_command::EXIT_BAD_SPEC;
 
@@ -26,17 +26,13 @@ pub struct ExportArgs {
 }
 
 pub fn run(a: &ExportArgs) -> ExitCode {
-    let mut formats = Vec::new();
-    for name in &a.format {
-        match CacheFormat::from_name(name.trim()) {
-            Ok(f) if !formats.contains(&f) => formats.push(f),
-            Ok(_) => {}
-            Err(e) => {
-                eprintln!("error: --format: {e}");
-                return ExitCode::from(EXIT_BAD_SPEC);
-            }
+    let formats = match formats_of(&a.format) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: --format: {e}");
+            return ExitCode::from(EXIT_BAD_SPEC);
         }
-    }
+    };
     let out: &Path = a.out.as_deref().unwrap_or(&a.run);
     match export(&a.run, out, &formats, a.frame) {
         Ok(names) => {

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use crate::batch::run::{RunOptions, RunStatus};
 use crate::cloth::{ClothSpec, Params};
-use crate::io::mesh_cache::{CacheFormat, MAX_CACHE_VALUES};
+use crate::io::mesh_cache::{MAX_CACHE_VALUES, formats_of};
 
 /// Exit code of a spec that does not validate (or cannot be read).
 pub const EXIT_BAD_SPEC: u8 = 2;
@@ -37,17 +37,13 @@ pub fn run(
     quiet: bool,
     formats: &[String],
 ) -> ExitCode {
-    let mut caches = Vec::new();
-    for name in formats {
-        match CacheFormat::from_name(name.trim()) {
-            Ok(f) if !caches.contains(&f) => caches.push(f),
-            Ok(_) => {}
-            Err(e) => {
-                eprintln!("error: --format: {e}");
-                return ExitCode::from(EXIT_BAD_SPEC);
-            }
+    let caches = match formats_of(formats) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: --format: {e}");
+            return ExitCode::from(EXIT_BAD_SPEC);
         }
-    }
+    };
     let (spec, params) = match load(spec_path) {
         Ok(x) => x,
         Err(code) => return code,

@@ -165,6 +165,7 @@ pub fn check(p: &Params, opts: &EquilibriumOptions) -> Result<(), SpecError> {
 /// Energies of positions `x` (flat order) on `mesh`.
 pub fn energy(p: &Params, mesh: &Mesh, x: &[V3]) -> EnergyBreakdown {
     let sp = &mesh.springs;
+    let masses = p.masses();
     let mut by_family = [0.0; 3];
     for s in 0..sp.len() {
         let l = (x[sp.b[s] as usize] - x[sp.a[s] as usize]).norm();
@@ -179,7 +180,7 @@ pub fn energy(p: &Params, mesh: &Mesh, x: &[V3]) -> EnergyBreakdown {
     let mut gravitational = 0.0;
     for (q, xq) in x.iter().enumerate() {
         if !mesh.pinned[q] {
-            gravitational -= p.mass * p.gravity.dot(&(xq - mesh.x0.get(q)));
+            gravitational -= masses[q] * p.gravity.dot(&(xq - mesh.x0.get(q)));
         }
     }
     let elastic = by_family.iter().sum::<f64>();
@@ -195,7 +196,10 @@ pub fn energy(p: &Params, mesh: &Mesh, x: &[V3]) -> EnergyBreakdown {
 
 /// `grad E` at `x` into `g` (zero at pinned particles).
 fn gradient(p: &Params, springs: &Springs, free: &[bool], x: &[V3], g: &mut [V3]) {
-    g.fill(-p.gravity * p.mass);
+    let masses = p.masses();
+    for (gq, &m) in g.iter_mut().zip(&masses) {
+        *gq = -p.gravity * m;
+    }
     for s in 0..springs.len() {
         let (a, b) = (springs.a[s] as usize, springs.b[s] as usize);
         let d = x[b] - x[a];
@@ -262,7 +266,11 @@ pub fn solve_until(
             if cancelled() {
                 break;
             }
-            let diag = vec![Matrix3::identity() * (lambda * p.mass); n];
+            let diag: Vec<Matrix3<f64>> = p
+                .masses()
+                .iter()
+                .map(|&m| Matrix3::identity() * (lambda * m))
+                .collect();
             let op = Operator {
                 springs,
                 jac: &jac,

@@ -451,8 +451,8 @@ impl LinearisedStep {
         });
         // f0 = m a at (x0, v0); this also prepares the normals at x0.
         forces.accelerations(&s.x, &s.v, &mut self.acc);
-        let m = forces.mass;
         for p in 0..self.x.len() {
+            let m = forces.masses()[p];
             let mut d = Matrix3::identity() * (m + g * forces.damping);
             if forces.has_wind() {
                 let n = forces.normals.get(p);
@@ -483,6 +483,7 @@ impl LinearisedStep {
         };
         stiffness.apply(&self.y, &mut self.ky);
         for p in 0..self.b.len() {
+            let m = forces.masses()[p];
             self.b[p] = (self.acc.get(p) * m - self.ky[p]) * g;
             if let Some(sh) = shifts {
                 self.b[p] += sh.w[p] * m;

@@ -8,9 +8,10 @@
 
 use nalgebra::Vector3;
 
-use super::params::{FamilyStiffness, Params, Topology};
-use super::shape::Surface;
+use super::params::{FamilyStiffness, Params, SpecError, Topology};
+use super::shape::{MeshSpec, SpringPairs, Surface};
 use super::spec::Orientation;
+use super::spec::{ClothSpec, GridSpec, PinSpec};
 use super::state::Field3;
 
 /// Provot's three spring families.
@@ -306,4 +307,37 @@ impl Mesh {
     pub fn grid_index(&self, p: usize) -> (usize, usize) {
         (p % self.nx, p / self.nx)
     }
+}
+
+/// A grid spec given as a mesh: the grid's particles as vertices, its
+/// triangles, its springs pair by pair in their families, its pins as
+/// vertices. The mesh path steps the same cloth as the grid path, to
+/// round-off (`tests/physics/meshes.rs`); `benches/mesh_path.rs` times both.
+pub fn grid_as_mesh(grid: &ClothSpec) -> Result<ClothSpec, SpecError> {
+    let mesh = Mesh::new(&Params::from_spec(grid)?);
+    let mut pairs = SpringPairs::default();
+    for s in 0..mesh.springs.len() {
+        let pair = [mesh.springs.a[s], mesh.springs.b[s]];
+        match mesh.springs.family[s] {
+            Family::Structural => pairs.structural.push(pair),
+            Family::Shear => pairs.shear.push(pair),
+            Family::Bend => pairs.bend.push(pair),
+        }
+    }
+    let mut spec = grid.clone();
+    spec.grid = GridSpec::default();
+    spec.mesh = Some(MeshSpec {
+        vertices: Some(mesh.x0.iter().map(Into::into).collect()),
+        triangles: Some(mesh.triangles.clone()),
+        springs: Some(pairs),
+        ..MeshSpec::default()
+    });
+    spec.pins = PinSpec {
+        vertices: (0..mesh.particles())
+            .filter(|&q| mesh.pinned[q])
+            .map(|q| q as u32)
+            .collect(),
+        ..PinSpec::default()
+    };
+    Ok(spec)
 }

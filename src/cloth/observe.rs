@@ -235,7 +235,8 @@ impl Observer {
             (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
         for p in 0..mesh.particles() {
             let vp = v.get(p);
-            let mut ext = f.gravity * f.mass - vp * f.damping;
+            let m = f.masses()[p];
+            let mut ext = f.gravity * m - vp * f.damping;
             if f.aero.is_some() {
                 ext += self.aero_force.get(p);
             } else if f.has_wind() {
@@ -248,8 +249,8 @@ impl Observer {
             if sim.pinned()[p] {
                 reaction -= self.internal[p] + ext;
             } else {
-                kinetic += 0.5 * f.mass * vp.norm_squared();
-                gravitational -= f.mass * f.gravity.dot(&(x.get(p) - mesh.x0.get(p)));
+                kinetic += 0.5 * m * vp.norm_squared();
+                gravitational -= m * f.gravity.dot(&(x.get(p) - mesh.x0.get(p)));
                 internal += self.internal[p];
                 external += ext;
             }

@@ -199,11 +199,19 @@ impl Params {
         }
     }
 
+    /// Each particle's mass, kg: `mass` for all, or a mesh's lumped masses.
+    pub fn masses(&self) -> Vec<f64> {
+        match self.surface.as_ref().and_then(|s| s.masses.clone()) {
+            Some(m) => m,
+            None => vec![self.mass; self.particles()],
+        }
+    }
+
     /// The explicit stability bound of this cloth and integrator.
     pub fn stable_dt(&self) -> StableDt {
         if let Some(surface) = &self.surface {
             let links = mesh_links(surface, self.stiffness);
-            let (k_max, most) = mesh_stiffness(&links, surface.vertices.len());
+            let (k_max, most) = mesh_stiffness(&links, &self.masses(), self.mass);
             return stable_dt_of(
                 self.method,
                 k_max,
@@ -288,7 +296,13 @@ impl Params {
         let dt = it.dt;
         let (steps, record_every, window_frames) = c.time(spec);
         match &surface {
-            Some(surface) => c.mesh_stability(spec, &mesh_links(surface, stiffness), nx),
+            Some(surface) => {
+                let masses = surface
+                    .masses
+                    .clone()
+                    .unwrap_or_else(|| vec![spec.particle_mass; nx]);
+                c.mesh_stability(spec, &mesh_links(surface, stiffness), &masses);
+            }
             None if spec.mesh.is_none() => c.stability(spec, topology),
             None => {}
         }
@@ -315,7 +329,14 @@ impl Params {
             ny,
             spacing,
             orientation: g.orientation,
-            mass: spec.particle_mass,
+            // An areal density's lightest vertex: the bounds that take one
+            // mass are then on the safe side.
+            mass: surface
+                .as_ref()
+                .and_then(|s| s.masses.as_ref())
+                .map_or(spec.particle_mass, |m| {
+                    m.iter().copied().fold(f64::INFINITY, f64::min)
+                }),
             topology: topology.unwrap_or(Topology::Eight),
             stiffness,
             damper: s.damper,

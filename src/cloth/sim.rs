@@ -253,7 +253,11 @@ impl Simulation {
             return;
         }
         self.pinned[p] = pinned;
-        let w = if pinned { 0.0 } else { 1.0 / self.params.mass };
+        let w = if pinned {
+            0.0
+        } else {
+            1.0 / self.forces.masses()[p]
+        };
         self.forces.set_inv_mass(p, w);
         if pinned {
             let v = &mut self.state_mut().v;
@@ -295,7 +299,7 @@ impl Simulation {
     /// until it is unpinned. Work done by the handle is outside the energy
     /// books.
     pub fn drag(&mut self, p: usize, target: nalgebra::Vector3<f64>) {
-        let m = self.params.mass;
+        let m = self.forces.masses()[p];
         let k = self
             .params
             .stiffness
@@ -400,7 +404,7 @@ impl Simulation {
         let removed = c.resolve(
             &mut self.state,
             self.forces.inv_mass(),
-            self.params.mass,
+            self.forces.masses(),
             t,
             dt,
         );
@@ -419,7 +423,7 @@ impl Simulation {
         let mut changed = false;
         if let Some(limiter) = &mut self.limiter {
             let books = Books {
-                mass: self.params.mass,
+                masses: self.forces.masses(),
                 gravity: self.params.gravity,
                 x0: &self.mesh.x0,
                 pinned: &self.pinned,

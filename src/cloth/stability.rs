@@ -51,9 +51,12 @@ pub fn stable_dt(
     stable_dt_of(method, k_max, links, damper, drag, mass)
 }
 
-/// The largest stiffness sum at a vertex of a mesh, and the most springs
-/// at one: the inputs of [`stable_dt_of`].
-pub fn mesh_stiffness(links: &[(u32, u32, f64)], vertices: usize) -> (f64, u32) {
+/// The inputs of [`stable_dt_of`] for a mesh whose vertices have
+/// `masses`, taken at the mass `m_ref`: the stiffness sum `k` at the vertex
+/// where `k / m` is largest, scaled to `m_ref` (so that `2 k / m_ref` is
+/// the largest `omega^2` of any vertex), and the most springs at one.
+pub fn mesh_stiffness(links: &[(u32, u32, f64)], masses: &[f64], m_ref: f64) -> (f64, u32) {
+    let vertices = masses.len();
     let mut k = vec![0.0; vertices];
     let mut n = vec![0u32; vertices];
     for &(a, b, ka) in links {
@@ -62,10 +65,8 @@ pub fn mesh_stiffness(links: &[(u32, u32, f64)], vertices: usize) -> (f64, u32) 
             n[q] += 1;
         }
     }
-    (
-        k.iter().copied().fold(0.0, f64::max),
-        n.iter().copied().max().unwrap_or(0),
-    )
+    let ratio = k.iter().zip(masses).map(|(k, m)| k / m).fold(0.0, f64::max);
+    (ratio * m_ref, n.iter().copied().max().unwrap_or(0))
 }
 
 /// [`stable_dt`] from `k_max` (the largest stiffness sum at a particle,

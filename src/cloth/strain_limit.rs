@@ -64,8 +64,8 @@ const MARGIN: f64 = 1e-13;
 /// What the energy books need to measure the mechanical energy.
 #[derive(Debug, Clone, Copy)]
 pub struct Books<'a> {
-    /// kg, every particle.
-    pub mass: f64,
+    /// kg, per particle.
+    pub masses: &'a [f64],
     /// m/s².
     pub gravity: Vector3<f64>,
     /// Initial positions (gravitational energy is relative to them), m.
@@ -333,7 +333,7 @@ fn blend(x: &mut Field3, from: &Field3, to: &Field3, kept: f64) {
 fn kinetic(v: &Field3, books: &Books) -> f64 {
     (0..v.len())
         .filter(|&p| !books.pinned[p])
-        .map(|p| 0.5 * books.mass * v.get(p).norm_squared())
+        .map(|p| 0.5 * books.masses[p] * v.get(p).norm_squared())
         .sum()
 }
 
@@ -350,7 +350,7 @@ pub fn mechanical(x: &Field3, v: &Field3, springs: &Springs, books: &Books) -> f
     }
     let gravitational: f64 = (0..x.len())
         .filter(|&p| !books.pinned[p])
-        .map(|p| -books.mass * books.gravity.dot(&(x.get(p) - books.x0.get(p))))
+        .map(|p| -books.masses[p] * books.gravity.dot(&(x.get(p) - books.x0.get(p))))
         .sum();
     kinetic(v, books) + elastic + gravitational
 }

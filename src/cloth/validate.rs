@@ -328,7 +328,7 @@ impl Checker {
         &mut self,
         spec: &ClothSpec,
         links: &[(u32, u32, f64)],
-        vertices: usize,
+        masses: &[f64],
     ) {
         let inputs = [
             "mesh",
@@ -339,14 +339,15 @@ impl Checker {
             "integrator.dt",
         ];
         if inputs.iter().all(|f| self.ok_at(f)) {
-            let (k_max, most) = mesh_stiffness(links, vertices);
+            let m_ref = masses.iter().copied().fold(f64::INFINITY, f64::min);
+            let (k_max, most) = mesh_stiffness(links, masses, m_ref);
             let bound = stable_dt_of(
                 spec.integrator.method,
                 k_max,
                 most,
                 spec.springs.damper,
                 spec.damping + spec.wind.viscosity,
-                spec.particle_mass,
+                m_ref,
             );
             self.step_under(spec, &bound);
         }

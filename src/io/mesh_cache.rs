@@ -32,6 +32,19 @@ impl CacheFormat {
     }
 }
 
+/// The formats a list of names gives, each once, in order; the error
+/// names the first unknown one.
+pub fn formats_of(names: &[String]) -> Result<Vec<CacheFormat>, String> {
+    let mut out = Vec::new();
+    for name in names {
+        let f = CacheFormat::from_name(name.trim())?;
+        if !out.contains(&f) {
+            out.push(f);
+        }
+    }
+    Ok(out)
+}
+
 /// Triangles, rest shape and frames of one run.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MeshCache {

@@ -6,40 +6,14 @@
 use crate::common;
 
 use common::{blank, sim, with_method};
-use telar::cloth::shape::{Builtin, MeshSpec, SpringPairs, TransformSpec};
+use telar::cloth::shape::{Builtin, MeshSpec, TransformSpec};
 use telar::cloth::spec::{ClothSpec, GridSpec, Method, Orientation, PinPreset, PinSpec};
 use telar::cloth::{Params, Simulation};
 
 /// `grid` given as a mesh: its particles as vertices, its triangles, its
 /// springs pair by pair in their families, its pins as vertices.
 fn as_mesh(grid: &ClothSpec) -> ClothSpec {
-    let g = sim(grid, 1);
-    let mesh = g.mesh();
-    let mut pairs = SpringPairs::default();
-    for s in 0..mesh.springs.len() {
-        let pair = [mesh.springs.a[s], mesh.springs.b[s]];
-        match mesh.springs.family[s].index() {
-            0 => pairs.structural.push(pair),
-            1 => pairs.shear.push(pair),
-            _ => pairs.bend.push(pair),
-        }
-    }
-    let mut spec = grid.clone();
-    spec.grid = GridSpec::default();
-    spec.mesh = Some(MeshSpec {
-        vertices: Some(mesh.x0.iter().map(Into::into).collect()),
-        triangles: Some(mesh.triangles.clone()),
-        springs: Some(pairs),
-        ..MeshSpec::default()
-    });
-    spec.pins = PinSpec {
-        vertices: (0..mesh.particles())
-            .filter(|&q| mesh.pinned[q])
-            .map(|q| q as u32)
-            .collect(),
-        ..PinSpec::default()
-    };
-    spec
+    telar::cloth::mesh::grid_as_mesh(grid).expect("a valid grid")
 }
 
 fn largest_gap(a: &Simulation, b: &Simulation) -> f64 {
@@ -475,4 +449,66 @@ fn pins_select_vertices_by_index_group_box_and_sphere() {
     // A 5 x 5 rectangle: row z = 0 (0..5), (0, 0.5) is vertex 10, the
     // corner (1, 1) is 24 (also in the sphere).
     assert_eq!(p.pins, vec![0, 1, 2, 3, 4, 10, 24]);
+}
+
+#[test]
+fn an_areal_density_gives_each_vertex_its_share_and_the_pins_the_whole_weight() {
+    // A 1 m x 0.6 m rectangle at 0.2 kg/m^2: 0.12 kg in all, whatever
+    // the triangles; stood up and hung by its top edge.
+    let mut m = builtin(Builtin::Rectangle, 0.1);
+    m.size = Some([1.0, 0.6]);
+    m.areal_density = Some(0.2);
+    m.transform = Some(TransformSpec {
+        translate: [0.0, 0.0, 0.0],
+        rotate: [90.0, 0.0, 0.0],
+        scale: 1.0,
+    });
+    let mut s = mesh_spec(m);
+    s.pins.groups = vec!["top".into()];
+    let p = Params::from_spec(&s).expect("valid");
+    let masses = p.masses();
+    let total: f64 = masses.iter().sum();
+    assert!((total - 0.12).abs() < 1e-15, "total mass {total} kg");
+    let (lo, hi) = masses
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(l, h), &m| (l.min(m), h.max(m)));
+    // A corner vertex has one or two triangles of its six: lighter.
+    assert!(hi > 2.0 * lo, "masses from {lo} to {hi} kg");
+    let eq = telar::cloth::equilibrium::solve(&p, &Default::default()).expect("solves");
+    assert!(eq.converged);
+    let mut sim = Simulation::new(p, 1);
+    sim.state_mut().x.copy_from(&eq.x);
+    let r = sim.observe().pin_reaction;
+    eprintln!(
+        "areal density: pin reaction {r:?} N, weight {} N",
+        0.12 * 9.8
+    );
+    assert!(
+        (r[1] - 0.12 * 9.8).abs() < 1e-9,
+        "vertical reaction {} N",
+        r[1]
+    );
+    // And the books balance while it swings (drag, no wind), at a step
+    // well inside the lightest vertex's bound (omega dt about 0.05).
+    let mut s2 = s.clone();
+    s2.damping = 0.01;
+    s2.springs.stiffness = 20.0;
+    s2.integrator.dt = 5e-5;
+    let mut sim = sim_of(&s2);
+    let (mut worst, mut scale) = (0.0f64, 0.0f64);
+    for _ in 0..20 {
+        sim.advance(200).expect("stable");
+        let o = sim.observe();
+        scale = scale.max(o.gravitational.abs()).max(o.mechanical.abs());
+        worst = worst.max(o.energy_balance.abs());
+    }
+    eprintln!(
+        "areal density: energy imbalance {:e} of {scale} J",
+        worst / scale
+    );
+    assert!(worst / scale < 1e-6, "{:e}", worst / scale);
+}
+
+fn sim_of(s: &ClothSpec) -> Simulation {
+    sim(s, 1)
 }

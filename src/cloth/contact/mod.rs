@@ -109,7 +109,7 @@ impl Contact {
         &mut self,
         state: &mut State,
         inv_mass: &[f64],
-        mass: f64,
+        masses: &[f64],
         t: f64,
         dt: f64,
     ) -> f64 {
@@ -136,7 +136,7 @@ impl Contact {
                     }
                 }
                 if hit {
-                    removed += 0.5 * mass * (before - v.norm_squared());
+                    removed += 0.5 * masses[p] * (before - v.norm_squared());
                     state.x.set(p, x);
                     state.v.set(p, v);
                     self.touched.mark(p);
@@ -147,7 +147,7 @@ impl Contact {
         }
         self.counts.obstacle = on_obstacle;
         if let Some(sc) = &mut self.self_collision {
-            removed += sc.safety(state, &self.held, mass);
+            removed += sc.safety(state, &self.held, masses);
             self.counts.self_projections = sc.projections;
         }
         removed

@@ -269,14 +269,14 @@ impl SelfCollision {
     /// `inv_mass` (0 for a particle held: pinned, or resting on an
     /// obstacle, which the push must not drive into it). Returns the
     /// kinetic energy removed, J.
-    pub fn safety(&mut self, state: &mut State, inv_mass: &[f64], mass: f64) -> f64 {
+    pub fn safety(&mut self, state: &mut State, inv_mass: &[f64], masses: &[f64]) -> f64 {
         let t0 = Instant::now();
         let d_min = self.params.min_distance;
         self.projections = 0;
         let mut removed = 0.0;
         for _ in 0..SAFETY_SWEEPS {
             let before = self.projections;
-            removed += self.project(state, inv_mass, mass, d_min);
+            removed += self.project(state, inv_mass, masses, d_min);
             if self.projections == before {
                 break;
             }
@@ -287,7 +287,7 @@ impl SelfCollision {
 
     /// One sweep of the safety net over the pairs, in order: push apart
     /// those closer than `d_min`. Returns the kinetic energy removed, J.
-    fn project(&mut self, state: &mut State, inv_mass: &[f64], mass: f64, d_min: f64) -> f64 {
+    fn project(&mut self, state: &mut State, inv_mass: &[f64], masses: &[f64], d_min: f64) -> f64 {
         let mut removed = 0.0;
         for &(p, q) in &self.pairs {
             let (p, q) = (p as usize, q as usize);
@@ -305,11 +305,15 @@ impl SelfCollision {
             let approach = (vq - vp).dot(&u);
             if approach < 0.0 {
                 let (vp2, vq2) = (vp + u * (approach * wp), vq - u * (approach * wq));
-                removed += 0.5
-                    * mass
-                    * (vp.norm_squared() + vq.norm_squared()
-                        - vp2.norm_squared()
-                        - vq2.norm_squared());
+                removed += if masses[p] == masses[q] {
+                    0.5 * masses[p]
+                        * (vp.norm_squared() + vq.norm_squared()
+                            - vp2.norm_squared()
+                            - vq2.norm_squared())
+                } else {
+                    0.5 * (masses[p] * (vp.norm_squared() - vp2.norm_squared())
+                        + masses[q] * (vq.norm_squared() - vq2.norm_squared()))
+                };
                 state.v.set(p, vp2);
                 state.v.set(q, vq2);
             }

@@ -102,38 +102,67 @@ impl EdgeSprings {
             .zip(oz.par_chunks_mut(c))
             .enumerate()
             .for_each(|(t, ((fx, fy), fz))| {
-                let p0 = t * c;
                 fx.fill(0.0);
                 fy.fill(0.0);
                 fz.fill(0.0);
-                for s in 0..self.slots {
-                    let at = s * n + p0..s * n + p0 + fx.len();
-                    let slot = Slot {
-                        other: &self.other[at.clone()],
-                        k: &self.k[at.clone()],
-                        rest: &self.rest[at.clone()],
-                    };
-                    if vel.is_none() && alive.is_empty() {
-                        slot_pass(
-                            p0,
-                            pos,
-                            [slot.k, slot.rest],
-                            slot.other,
-                            [&mut *fx, &mut *fy, &mut *fz],
-                        );
-                    } else {
-                        slot_pass_general(
-                            p0,
-                            pos,
-                            vel,
-                            &slot,
-                            &self.spring[at],
-                            alive,
-                            [&mut *fx, &mut *fy, &mut *fz],
-                        );
+                let mut partner = [[0.0; BLOCK]; 3];
+                // Blocks of vertices, each through every slot in order: a
+                // vertex adds its links in slot order.
+                for b0 in (0..fx.len()).step_by(BLOCK) {
+                    let b1 = (b0 + BLOCK).min(fx.len());
+                    let p0 = t * c + b0;
+                    for s in 0..self.slots {
+                        let at = s * n + p0..s * n + p0 + (b1 - b0);
+                        let slot = Slot {
+                            other: &self.other[at.clone()],
+                            k: &self.k[at.clone()],
+                            rest: &self.rest[at.clone()],
+                        };
+                        let out = [&mut fx[b0..b1], &mut fy[b0..b1], &mut fz[b0..b1]];
+                        if vel.is_none() && alive.is_empty() {
+                            let len = b1 - b0;
+                            gather_partners(pos, slot.other, &mut partner);
+                            let own = [
+                                &pos[0][p0..p0 + len],
+                                &pos[1][p0..p0 + len],
+                                &pos[2][p0..p0 + len],
+                            ];
+                            let [qx, qy, qz] = &partner;
+                            slot_pass(
+                                own,
+                                [&qx[..len], &qy[..len], &qz[..len]],
+                                [slot.k, slot.rest],
+                                out,
+                            );
+                        } else {
+                            slot_pass_general(p0, pos, vel, &slot, &self.spring[at], alive, out);
+                        }
                     }
                 }
             });
+    }
+}
+
+/// Vertices per block of the gather: the partners' positions of one slot
+/// for a block stay in the L1 cache.
+const BLOCK: usize = 256;
+
+/// The positions of the partners `other` (at most [`BLOCK`]) into `out`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
+fn gather_partners(pos: [&[f64]; 3], other: &[u32], out: &mut [[f64; BLOCK]; 3]) {
+    let [xs, ys, zs] = pos;
+    let n = xs.len();
+    if n == 0 || ys.len() != n || zs.len() != n {
+        return;
+    }
+    let last = n - 1;
+    let [ox, oy, oz] = out;
+    for (m, &q) in other.iter().take(BLOCK).enumerate() {
+        // In range by construction; the clamp tells the compiler so.
+        let q = (q as usize).min(last);
+        ox[m] = xs[q];
+        oy[m] = ys[q];
+        oz[m] = zs[q];
     }
 }
 
@@ -144,30 +173,24 @@ struct Slot<'a> {
     rest: &'a [f64],
 }
 
-/// Add one slot's spring forces (no dampers, nothing broken) to the
-/// vertices `p0..p0 + f.len()`.
+/// Add one slot's spring forces (no dampers, nothing broken) to a block
+/// of vertices at `own`, whose partners in this slot are at `partner`
+/// (gathered): contiguous loads only, so the loop vectorises.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
-fn slot_pass(p0: usize, pos: [&[f64]; 3], slot: [&[f64]; 2], other: &[u32], f: [&mut [f64]; 3]) {
-    let [xs, ys, zs] = pos;
+fn slot_pass(own: [&[f64]; 3], partner: [&[f64]; 3], slot: [&[f64]; 2], f: [&mut [f64]; 3]) {
     let [fx, fy, fz] = f;
     let len = fx.len();
-    let n = xs.len();
-    if n == 0 || ys.len() != n || zs.len() != n {
-        return;
-    }
-    let last = n - 1;
-    let [k, rest] = slot;
-    let (other, k, rest) = (&other[..len], &k[..len], &rest[..len]);
-    let (px, py, pz) = (&xs[p0..p0 + len], &ys[p0..p0 + len], &zs[p0..p0 + len]);
+    let (px, py, pz) = (&own[0][..len], &own[1][..len], &own[2][..len]);
+    let (qx, qy, qz) = (&partner[0][..len], &partner[1][..len], &partner[2][..len]);
+    let (k, rest) = (&slot[0][..len], &slot[1][..len]);
     let (fy, fz) = (&mut fy[..len], &mut fz[..len]);
     for m in 0..len {
-        // In range by construction; the clamp tells the compiler so.
-        let q = (other[m] as usize).min(last);
-        let dx = xs[q] - px[m];
-        let dy = ys[q] - py[m];
-        let dz = zs[q] - pz[m];
+        let dx = qx[m] - px[m];
+        let dy = qy[m] - py[m];
+        let dz = qz[m] - pz[m];
         let l = (dx * dx + dy * dy + dz * dz).sqrt();
         let g = k[m] * (l - rest[m]) / l;
+        // Padding (k = 0) is its own vertex: 0/0 there, masked to 0.
         let s = if k[m] != 0.0 { g } else { 0.0 };
         fx[m] += s * dx;
         fy[m] += s * dy;

@@ -30,6 +30,10 @@ pub struct ForceModel {
     pub mass: f64,
     /// Per particle `1/m`, or 0 for a pinned particle.
     inv_mass: Vec<f64>,
+    /// Per particle mass, kg (all `mass` unless a mesh has an areal density).
+    masses: Vec<f64>,
+    /// Whether every particle has the mass `mass`.
+    uniform: bool,
     /// Small grids ([`springs::ForwardStencil::small`]): `inv_mass` and the
     /// weight `m g`, row-blocked like the positions; empty otherwise.
     grid_inv: Vec<f64>,
@@ -85,10 +89,13 @@ pub struct Handle {
 impl ForceModel {
     /// The force field of a validated spec on its mesh.
     pub fn new(p: &Params, mesh: &Mesh, split: Split) -> Self {
+        let masses = p.masses();
+        let uniform = masses.iter().all(|&m| m == p.mass);
         let inv_mass = mesh
             .pinned
             .iter()
-            .map(|&pinned| if pinned { 0.0 } else { 1.0 / p.mass })
+            .zip(&masses)
+            .map(|(&pinned, &m)| if pinned { 0.0 } else { 1.0 / m })
             .collect();
         let forward = springs::ForwardStencil::new(&mesh.stencil, mesh.nx, mesh.ny);
         let grid_weight = if forward.small() {
@@ -105,6 +112,8 @@ impl ForceModel {
         let mut model = ForceModel {
             mass: p.mass,
             inv_mass,
+            masses,
+            uniform,
             grid_inv: Vec::new(),
             grid_weight,
             gravity: p.gravity,
@@ -144,6 +153,11 @@ impl ForceModel {
     /// Per particle `1/m`, or 0 for a pinned particle.
     pub fn inv_mass(&self) -> &[f64] {
         &self.inv_mass
+    }
+
+    /// Per particle mass, kg.
+    pub fn masses(&self) -> &[f64] {
+        &self.masses
     }
 
     /// Set particle `q`'s `1/m` (0 holds it fixed).
@@ -326,7 +340,12 @@ impl ForceModel {
         }
         let [ax, ay, az] = a;
         let g = [self.gravity.x, self.gravity.y, self.gravity.z];
-        gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
+        if self.uniform {
+            gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
+        } else {
+            let m = &self.masses[r * nx..(r + 1) * nx];
+            gravity::set_row_of(m, g, [&mut *ax, &mut *ay, &mut *az]);
+        }
         if self.damping > 0.0 {
             drag::add_row(self.damping, v_row, [&mut *ax, &mut *ay, &mut *az]);
         }

@@ -54,6 +54,9 @@ pub struct Surface {
     pub groups: BTreeMap<String, Vec<u32>>,
     /// The springs, in the order the kernels sum them.
     pub links: Vec<Link>,
+    /// Per vertex, kg, when the spec gives an areal density (lumped: a
+    /// third of each triangle's area to each of its vertices).
+    pub masses: Option<Vec<f64>>,
 }
 
 /// Where a problem is: explicit vertices and triangles by their field
@@ -255,7 +258,22 @@ pub(crate) fn check_raw(
         triangles: raw.triangles,
         groups,
         links: Vec::new(),
+        masses: None,
     })
+}
+
+/// Each vertex's lumped mass at `density` kg/m²: a third of the area of
+/// each of its triangles, times the density.
+fn lumped_masses(surface: &Surface, density: f64) -> Vec<f64> {
+    let mut m = vec![0.0; surface.vertices.len()];
+    let at = |q: u32| Vector3::from(surface.vertices[q as usize]);
+    for &[a, b, c] in &surface.triangles {
+        let area = 0.5 * (at(b) - at(a)).cross(&(at(c) - at(a))).norm();
+        for q in [a, b, c] {
+            m[q as usize] += density * area / 3.0;
+        }
+    }
+    m
 }
 
 /// The transform of a spec applied to every vertex: scale, rotate about
@@ -315,6 +333,9 @@ impl Checker {
                 "mesh.groups",
                 "goes with explicit vertices; OBJ and glTF files name their own groups",
             );
+        }
+        if let Some(d) = m.areal_density {
+            self.positive("mesh.areal_density", d);
         }
         if let Some(t) = &m.transform {
             self.vector("mesh.transform.translate", t.translate);
@@ -407,6 +428,9 @@ impl Checker {
                 self.fail(f, message);
                 return None;
             }
+        }
+        if let Some(d) = m.areal_density {
+            surface.masses = Some(lumped_masses(&surface, d));
         }
         Some(surface)
     }

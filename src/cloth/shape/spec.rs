@@ -52,6 +52,10 @@ pub struct MeshSpec {
     /// Moves the mesh into place: scale, then rotate, then translate.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transform: Option<TransformSpec>,
+    /// Mass per area, kg/m²: each vertex gets a third of the area of each
+    /// of its triangles times it (instead of `particle_mass` for all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub areal_density: Option<f64>,
     /// Bending springs across interior edges. Default `springs`.
     #[serde(default, skip_serializing_if = "Bending::is_default")]
     pub bending: Bending,

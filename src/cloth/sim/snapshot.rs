@@ -175,10 +175,10 @@ impl Simulation {
         for p in pinned {
             now[p] = true;
         }
-        let free = 1.0 / self.params.mass;
         for (p, &pin) in now.iter().enumerate() {
             if self.pinned[p] != pin {
                 self.pinned[p] = pin;
+                let free = 1.0 / self.forces.masses()[p];
                 self.forces.set_inv_mass(p, if pin { 0.0 } else { free });
             }
         }
