@@ -101,22 +101,23 @@ pub fn validate(spec_path: &Path) -> ExitCode {
         Err(code) => return code,
     };
     let bound = p.stable_dt();
-    let cloth = match &p.surface {
-        Some(s) => format!(
-            "a mesh of {} vertices, {} triangles, {} springs",
-            s.vertices.len(),
-            s.triangles.len(),
-            s.links.len()
+    let (cloth, springs) = match &p.surface {
+        Some(s) => (
+            format!(
+                "a mesh of {} vertices, {} triangles, {} springs",
+                s.vertices.len(),
+                s.triangles.len(),
+                s.links.len()
+            ),
+            String::new(),
         ),
-        None => format!(
-            "{} x {} particles, topology {}",
-            p.nx,
-            p.ny,
-            p.topology.neighbours()
+        None => (
+            format!("{} x {} particles", p.nx, p.ny),
+            format!(", topology {}", p.topology.neighbours()),
         ),
     };
     println!(
-        "ok: {cloth}, {} pinned, {} at dt = {:e} s (stable below {:.4e} s: {}), {} steps, a frame every {} steps",
+        "ok: {cloth}, {} pinned{springs}, {} at dt = {:e} s (stable below {:.4e} s: {}), {} steps, a frame every {} steps",
         p.pins.len(),
         p.method.name(),
         p.dt,

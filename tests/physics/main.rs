@@ -19,6 +19,7 @@ mod gusts;
 mod implicit;
 mod invalid_specs;
 mod kernel;
+mod mesh_stages;
 mod meshes;
 mod stability;
 mod strain_limit;

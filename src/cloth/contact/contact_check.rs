@@ -38,7 +38,7 @@ pub(crate) fn check(
     let self_collision = spec
         .self_collision
         .as_ref()
-        .and_then(|s| self_collision(c, s, dt, mass, spacing));
+        .and_then(|s| self_collision(c, s, dt, mass, spacing, spec.mesh.is_some()));
     ContactParams {
         obstacles,
         self_collision,
@@ -132,6 +132,7 @@ fn self_collision(
     dt: Option<f64>,
     mass: Option<f64>,
     spacing: Option<f64>,
+    mesh: bool,
 ) -> Option<SelfCollisionParams> {
     let before = c.errors.len();
     c.positive("self_collision.thickness", s.thickness);
@@ -145,8 +146,13 @@ fn self_collision(
         c.fail(
             "self_collision.thickness",
             format!(
-                "must be at most grid.spacing = {spacing} m (a thicker cloth would push apart \
+                "must be at most {} = {spacing} m (a thicker cloth would push apart \
                  particles of the flat cloth at rest), got {}",
+                if mesh {
+                    "the mesh's shortest edge"
+                } else {
+                    "grid.spacing"
+                },
                 s.thickness
             ),
         );
