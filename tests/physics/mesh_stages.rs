@@ -138,3 +138,33 @@ fn self_collision_on_a_mesh_skips_the_pairs_a_spring_joins() {
     );
     assert_eq!(o.kinetic, 0.0, "nothing pushed");
 }
+
+#[test]
+fn a_mesh_resumes_from_its_checkpoint_to_the_bit_on_another_thread_count() {
+    // More than 4096 vertices (the restored one splits), lumped masses,
+    // dampers and wind: every part of a mesh's state and force model.
+    let mut s = square();
+    s.mesh = Some(MeshSpec {
+        builtin: Some(Builtin::Disc),
+        radius: Some(0.5),
+        spacing: Some(0.0125),
+        areal_density: Some(0.3),
+        ..MeshSpec::default()
+    });
+    s.pins.groups = vec!["center".into()];
+    s.springs.stiffness = 50.0;
+    s.springs.damper = 0.001;
+    s.wind.viscosity = 0.001;
+    s.wind.velocity = [1.0, 0.0, 0.5];
+    s.integrator.dt = 2e-5;
+    let params = telar::cloth::Params::from_spec(&s).expect("valid");
+    let mut original = sim(&s, 1);
+    original.advance(20).expect("stable");
+    let snapshot = original.snapshot();
+    let mut restored = telar::cloth::Simulation::restore(params, 2, &snapshot).expect("restores");
+    assert_eq!(restored.threads(), 2);
+    original.advance(20).expect("stable");
+    restored.advance(20).expect("stable");
+    assert_eq!(restored.state().hash(), original.state().hash());
+    assert_eq!(restored.observe(), original.observe());
+}
