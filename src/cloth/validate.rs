@@ -421,15 +421,16 @@ impl Checker {
             if (0..3).any(|c| b.min[c] > b.max[c]) {
                 self.fail("pins.inside_box", "min must not exceed max on any axis");
             }
-            out.extend((0..n).filter(|&q| {
-                let p = at(q);
-                (0..3).all(|c| p[c] >= b.min[c] && p[c] <= b.max[c])
-            }));
-            if self.ok_at("pins.inside_box")
-                && !(0..n).any(|q| (0..3).all(|c| at(q)[c] >= b.min[c] && at(q)[c] <= b.max[c]))
-            {
+            let inside: Vec<usize> = (0..n)
+                .filter(|&q| {
+                    let p = at(q);
+                    (0..3).all(|c| p[c] >= b.min[c] && p[c] <= b.max[c])
+                })
+                .collect();
+            if self.ok_at("pins.inside_box") && inside.is_empty() {
                 self.fail("pins.inside_box", "holds no vertex of the mesh");
             }
+            out.extend(inside);
         }
         if let Some(sp) = &pins.inside_sphere {
             self.vector("pins.inside_sphere.center", sp.center);
