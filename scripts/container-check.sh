@@ -15,7 +15,8 @@
 #     (scripts/stream_check.py);
 #   - SIGTERM with a session running: the container exits with code 0 within 5 s;
 #   - the manifests in deploy/k8s validate with --strict, with no warnings.
-# Settings (environment): IMAGE (localhost/telar:ci), HOST_PORT (18090), WORK
+# Settings (environment): IMAGE (localhost/telar:ci), HOST_PORT (18090), QUICK_BUILD
+#   (1: build with 16 codegen units and no LTO, as CI does; default 0), WORK
 #   (a folder for the tools, the venv and the logs; kept between runs).
 # Cold (tools, base images, the release build in the image): several minutes; warm:
 #   a few seconds plus whatever the build must redo.
@@ -101,7 +102,15 @@ cargo fetch --locked -q
 CARGO_REG=${CARGO_HOME:-$HOME/.cargo}/registry
 build_start=$(date +%s)
 # --format docker keeps the HEALTHCHECK (the OCI format drops it).
-podman build --format docker --pull=never --network none \
+# QUICK_BUILD=1 (what .ci/run sets) builds with 16 codegen units and no LTO:
+# the same code, minutes less on a cold two-core machine, a slower binary.
+# Unset, the image is built with the release profile it ships with.
+quick=()
+if [ "${QUICK_BUILD:-0}" = 1 ]; then
+    quick=(--build-arg CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 --build-arg CARGO_PROFILE_RELEASE_LTO=false)
+    echo "QUICK_BUILD=1: codegen-units 16, no LTO (not the shipped profile)"
+fi
+podman build --format docker --pull=never --network none "${quick[@]}" \
     -v "$CARGO_REG:/usr/local/cargo/registry:O" -t "$IMAGE" . >"$WORK/build.log" 2>&1 \
     || { tail -40 "$WORK/build.log"; die "the image did not build"; }
 size=$(podman image inspect "$IMAGE" --format '{{.Size}}')
