@@ -11,6 +11,23 @@
 /// a second thread costs more than it saves.
 pub const PARALLEL_MIN_PARTICLES: usize = 4096;
 
+/// Vertices per span of a triangle mesh's per-vertex passes (a mesh is
+/// one row of particles): fixed, so that a sum formed per span and then
+/// over the spans in order is the same on any number of threads.
+pub const MESH_SPAN: usize = 4096;
+
+/// A one-row field's x, y and z parts (`n` each, in `flat`) cut into
+/// spans of [`MESH_SPAN`]: span `k` is particles `k MESH_SPAN ..`.
+pub fn spans_mut(flat: &mut [f64], n: usize) -> Vec<[&mut [f64]; 3]> {
+    let (x, rest) = flat[..3 * n].split_at_mut(n);
+    let (y, z) = rest.split_at_mut(n);
+    x.chunks_mut(MESH_SPAN)
+        .zip(y.chunks_mut(MESH_SPAN))
+        .zip(z.chunks_mut(MESH_SPAN))
+        .map(|((x, y), z)| [x, y, z])
+        .collect()
+}
+
 /// Task granularity of the parallel passes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Split {

@@ -11,10 +11,11 @@
 //! the length, the factor and the damper's rate are the same bits and the
 //! force is exactly negated; momentum is kept to rounding.
 //!
-//! The links are stored by slot (ELLPACK): slot `s` holds every vertex's
-//! `s`-th link, vertex by vertex, padded with a zero stiffness where a
-//! vertex has fewer. A pass over one slot is then one loop over a range
-//! of vertices with the partner's position gathered, which vectorises
+//! The links are stored by slot (sliced ELLPACK): for each block of
+//! vertices, slot `s` holds every vertex's `s`-th link, vertex by vertex,
+//! padded with a zero stiffness where a vertex has fewer, the blocks' slots
+//! one after another. A pass over one slot is then one loop over the
+//! block's vertices with the partner's position gathered, which vectorises
 //! (compiled also for AVX-512 and chosen at run time, as the grid's
 //! kernels are; both round every operation the same, so the bits do not
 //! depend on the choice). Each vertex adds its links in slot order, which
@@ -30,8 +31,8 @@ use crate::cloth::state::Field3;
 pub struct EdgeSprings {
     n: usize,
     slots: usize,
-    /// `slots x n`: the partner of vertex `p`'s link in slot `s` at
-    /// `s n + p` (itself in a padding entry).
+    /// The partner of vertex `p`'s link in slot `s` at [`entry`] (itself
+    /// in a padding entry; blocks padded to [`BLOCK`] vertices).
     other: Vec<u32>,
     /// The spring of each entry (`u32::MAX` in padding).
     spring: Vec<u32>,
@@ -54,14 +55,20 @@ impl EdgeSprings {
             .max()
             .unwrap_or(0);
         let sp = &mesh.springs;
-        let mut other: Vec<u32> = (0..slots).flat_map(|_| 0..n as u32).collect();
-        let mut spring = vec![u32::MAX; slots * n];
-        let mut k = vec![0.0; slots * n];
-        let mut rest = vec![1.0; slots * n];
+        let len = n.div_ceil(BLOCK) * slots * BLOCK;
+        let mut other = vec![0; len];
+        for p in 0..n {
+            for s in 0..slots {
+                other[entry(slots, p, s)] = p as u32;
+            }
+        }
+        let mut spring = vec![u32::MAX; len];
+        let mut k = vec![0.0; len];
+        let mut rest = vec![1.0; len];
         for p in 0..n {
             let (e0, e1) = (links.start[p] as usize, links.start[p + 1] as usize);
             for (s, e) in (e0..e1).enumerate() {
-                let at = s * n + p;
+                let at = entry(slots, p, s);
                 let sid = links.spring[e] as usize;
                 other[at] = links.other[e];
                 spring[at] = links.spring[e];
@@ -76,7 +83,7 @@ impl EdgeSprings {
             spring,
             k,
             rest,
-            chunk: chunk.max(1),
+            chunk: chunk.max(1).div_ceil(BLOCK) * BLOCK,
             list: sp.clone(),
         }
     }
@@ -112,7 +119,8 @@ impl EdgeSprings {
                     let b1 = (b0 + BLOCK).min(fx.len());
                     let p0 = t * c + b0;
                     for s in 0..self.slots {
-                        let at = s * n + p0..s * n + p0 + (b1 - b0);
+                        let at0 = entry(self.slots, p0, s);
+                        let at = at0..at0 + (b1 - b0);
                         let slot = Slot {
                             other: &self.other[at.clone()],
                             k: &self.k[at.clone()],
@@ -146,6 +154,13 @@ impl EdgeSprings {
 /// Vertices per block of the gather: the partners' positions of one slot
 /// for a block stay in the L1 cache.
 const BLOCK: usize = 256;
+
+/// Where vertex `p`'s link in slot `s` is stored: block by block (of
+/// [`BLOCK`] vertices), and in a block slot by slot, so that a block's
+/// pass reads one contiguous stream.
+fn entry(slots: usize, p: usize, s: usize) -> usize {
+    ((p / BLOCK) * slots + s) * BLOCK + p % BLOCK
+}
 
 /// The positions of the partners `other` (at most [`BLOCK`]) into `out`.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]

@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::mesh::Mesh;
-use super::par::Split;
+use super::par::{MESH_SPAN, Split, spans_mut};
 use super::params::{Aero, Params, WindModel};
 use super::state::{Field3, split_row, split_row_mut};
 
@@ -338,12 +338,58 @@ impl ForceModel {
                 torn::cancel_row(&self.torn, r, x, self.damper_with(v), fs, scratch, true, 0);
             }
         }
+        let spring = if gathered {
+            split_row(&scratch[..3 * nx], nx)
+        } else if whole {
+            springs::grid_accumulated(fs, r, scratch)
+        } else {
+            springs::accumulated(fs, r, scratch)
+        };
+        self.add_span(r, 0, x, v_row, spring, a);
+    }
+
+    /// Accelerations of a mesh's vertices `i0..i0 + len` (`len` that of
+    /// `a`) into `a`, the drag and wind acting on their velocities `v_span`,
+    /// with the springs' forces `gathered` by [`Self::begin_block`] (all
+    /// vertices'). The same arithmetic as [`Self::accel_row`] on those
+    /// vertices, so spans may go to any thread.
+    pub fn accel_span(
+        &self,
+        i0: usize,
+        x: &Field3,
+        v_span: [&[f64]; 3],
+        gathered: &[f64],
+        a: [&mut [f64]; 3],
+    ) {
+        debug_assert!(self.edges.is_some());
+        let (n, len) = (x.nx(), a[0].len());
+        let [sx, sy, sz] = split_row(&gathered[..3 * n], n);
+        let at = i0..i0 + len;
+        let spring = [&sx[at.clone()], &sy[at.clone()], &sz[at]];
+        self.add_span(0, i0, x, v_span, spring, a);
+    }
+
+    /// Particles `i0..i0 + len` of row `r`: `a = ((m g - c v) + F_wind +
+    /// F_handles + spring) / m` (zero where pinned), `v_row`, `spring` and
+    /// `a` being those particles' slices.
+    fn add_span(
+        &self,
+        r: usize,
+        i0: usize,
+        x: &Field3,
+        v_row: [&[f64]; 3],
+        spring: [&[f64]; 3],
+        a: [&mut [f64]; 3],
+    ) {
+        let nx = x.nx();
         let [ax, ay, az] = a;
+        let len = ax.len();
+        let (p0, at) = (r * nx + i0, i0..i0 + len);
         let g = [self.gravity.x, self.gravity.y, self.gravity.z];
         if self.uniform {
             gravity::set_row(self.mass, g, [&mut *ax, &mut *ay, &mut *az]);
         } else {
-            let m = &self.masses[r * nx..(r + 1) * nx];
+            let m = &self.masses[p0..p0 + len];
             gravity::set_row_of(m, g, [&mut *ax, &mut *ay, &mut *az]);
         }
         if self.damping > 0.0 {
@@ -352,13 +398,14 @@ impl ForceModel {
         if self.aero.is_some() {
             let [fx, fy, fz] = self.aero_force.row(r);
             for (c, f) in [&mut *ax, &mut *ay, &mut *az].into_iter().zip([fx, fy, fz]) {
-                for (ci, fi) in c.iter_mut().zip(f) {
+                for (ci, fi) in c.iter_mut().zip(&f[at.clone()]) {
                     *ci += fi;
                 }
             }
         }
         if self.viscosity > 0.0 {
-            let n = self.normals.row(r);
+            let [nx_, ny_, nz_] = self.normals.row(r);
+            let n = [&nx_[at.clone()], &ny_[at.clone()], &nz_[at.clone()]];
             wind::add_row(
                 self.viscosity,
                 self.wind,
@@ -371,19 +418,16 @@ impl ForceModel {
             let [xr, yr, zr] = x.row(r);
             for h in self.handles.iter().filter(|h| h.particle / nx == r) {
                 let i = h.particle % nx;
-                ax[i] += h.k * (h.target.x - xr[i]) - h.c * v_row[0][i];
-                ay[i] += h.k * (h.target.y - yr[i]) - h.c * v_row[1][i];
-                az[i] += h.k * (h.target.z - zr[i]) - h.c * v_row[2][i];
+                if !at.contains(&i) {
+                    continue;
+                }
+                let m = i - i0;
+                ax[m] += h.k * (h.target.x - xr[i]) - h.c * v_row[0][m];
+                ay[m] += h.k * (h.target.y - yr[i]) - h.c * v_row[1][m];
+                az[m] += h.k * (h.target.z - zr[i]) - h.c * v_row[2][m];
             }
         }
-        let inv = &self.inv_mass[r * nx..(r + 1) * nx];
-        let spring = if gathered {
-            split_row(&scratch[..3 * nx], nx)
-        } else if whole {
-            springs::grid_accumulated(fs, r, scratch)
-        } else {
-            springs::accumulated(fs, r, scratch)
-        };
+        let inv = &self.inv_mass[p0..p0 + len];
         for (c, s) in [ax, ay, az].into_iter().zip(spring) {
             for ((ac, f), w) in c.iter_mut().zip(s).zip(inv) {
                 *ac = (*ac + f) * w;
@@ -396,25 +440,34 @@ impl ForceModel {
     /// [`Self::prepare`] (the aerodynamic force of the last
     /// [`Self::prepare_at`]). Drag power is `c` times the first.
     pub fn row_power(&self, j: usize, v: [&[f64]; 3]) -> [f64; 2] {
+        self.span_power(j, 0, v)
+    }
+
+    /// [`Self::row_power`] over particles `i0..i0 + len` of row `j` (`v`
+    /// their velocities, `len` long).
+    pub fn span_power(&self, j: usize, i0: usize, v: [&[f64]; 3]) -> [f64; 2] {
         let [vx, vy, vz] = v;
-        let nx = vx.len();
+        let len = vx.len();
+        let nx = self.normals.nx();
+        let (p0, at) = (j * nx + i0, i0..i0 + len);
         let mut v2 = 0.0;
-        for m in 0..nx {
+        for m in 0..len {
             v2 += vx[m] * vx[m] + vy[m] * vy[m] + vz[m] * vz[m];
         }
         let mut wind_power = 0.0;
+        let inv = &self.inv_mass[p0..p0 + len];
         if self.aero.is_some() {
             let [fx, fy, fz] = self.aero_force.row(j);
-            let inv = &self.inv_mass[j * nx..(j + 1) * nx];
-            for m in 0..nx {
+            let (fx, fy, fz) = (&fx[at.clone()], &fy[at.clone()], &fz[at]);
+            for m in 0..len {
                 if inv[m] > 0.0 {
                     wind_power += fx[m] * vx[m] + fy[m] * vy[m] + fz[m] * vz[m];
                 }
             }
         } else if self.has_wind() {
-            let n = self.normals.row(j);
-            let inv = &self.inv_mass[j * nx..(j + 1) * nx];
-            for m in 0..nx {
+            let [nx_, ny_, nz_] = self.normals.row(j);
+            let n = [&nx_[at.clone()], &ny_[at.clone()], &nz_[at]];
+            for m in 0..len {
                 if inv[m] > 0.0 {
                     let vp = Vector3::new(vx[m], vy[m], vz[m]);
                     let np = Vector3::new(n[0][m], n[1][m], n[2][m]);
@@ -452,6 +505,11 @@ impl ForceModel {
             self.scratch = scratch;
             return;
         }
+        if self.edges.is_some() {
+            self.accel_mesh(x, v, &mut scratch, a);
+            self.scratch = scratch;
+            return;
+        }
         let block = self.split.rows * x.row_len();
         let this = &*self;
         a.flat_mut()
@@ -460,6 +518,23 @@ impl ForceModel {
             .enumerate()
             .for_each(|(b, (out, ring))| this.accel_block(b * this.split.rows, x, v, ring, out));
         self.scratch = scratch;
+    }
+
+    /// A mesh's accelerations at `(x, v)` into `a`: the springs gathered,
+    /// then [`Self::accel_span`] per span of vertices, on any thread.
+    fn accel_mesh(&self, x: &Field3, v: &Field3, scratch: &mut [f64], a: &mut Field3) {
+        let n = x.nx();
+        self.begin_block(0, x, Some(v), scratch);
+        let gathered = &*scratch;
+        let vs = split_row(v.flat(), n);
+        spans_mut(a.flat_mut(), n)
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(k, out)| {
+                let at = k * MESH_SPAN..k * MESH_SPAN + out[0].len();
+                let v_span = [&vs[0][at.clone()], &vs[1][at.clone()], &vs[2][at.clone()]];
+                self.accel_span(at.start, x, v_span, gathered, out);
+            });
     }
 
     /// Accelerations at `(x, v)` into `a`, then `finish(first_row, a_block,
@@ -479,6 +554,13 @@ impl ForceModel {
         let mut scratch = std::mem::take(&mut self.scratch);
         if self.plain_grid() {
             self.accel_grid(x, v.flat(), &mut scratch, a.flat_mut());
+            finish(0, a.flat(), other.flat_mut());
+            self.scratch = scratch;
+            return;
+        }
+        if self.edges.is_some() {
+            // One row: the accelerations by spans, then `finish` on it.
+            self.accel_mesh(x, v, &mut scratch, a);
             finish(0, a.flat(), other.flat_mut());
             self.scratch = scratch;
             return;

@@ -37,6 +37,7 @@ use rayon::prelude::*;
 use super::{Integrator, Resume, zip2_mut};
 use crate::cloth::checkpoint::{CheckpointError, Reader, Writer};
 use crate::cloth::forces::ForceModel;
+use crate::cloth::par::{MESH_SPAN, spans_mut};
 use crate::cloth::spec::Method;
 use crate::cloth::state::{Field3, State, split_row, split_row_mut};
 
@@ -56,6 +57,8 @@ pub struct Beeman {
     /// Per block: one row of predicted velocities and one of new
     /// accelerations (the pass without spring dampers).
     rows: Vec<f64>,
+    /// A mesh's power sums, per span of vertices.
+    span_power: Vec<[f64; 2]>,
     started: bool,
 }
 
@@ -70,6 +73,7 @@ impl Beeman {
             v_pred: z.clone(),
             v_pred_next: z,
             rows: Vec::new(),
+            span_power: Vec::new(),
             started: false,
         }
     }
@@ -172,6 +176,73 @@ impl Beeman {
                     *pw = f.row_power(r, split_row(v_r, nx));
                 }
             });
+        forces.put_scratch(scratch);
+        // x <- x(t+dt); x_next <- the prediction for t+2dt.
+        std::mem::swap(&mut s.x, &mut self.x_next);
+        // a_prev's storage now holds a(t+dt): a <- it, a_prev <- the old a.
+        std::mem::swap(&mut self.a, &mut self.a_prev);
+    }
+
+    /// [`Self::pass`] on a triangle mesh (one row of vertices): the
+    /// springs gathered for every vertex first (in parallel), then the rest
+    /// per span of [`MESH_SPAN`] vertices on any thread, the same
+    /// arithmetic vertex by vertex; the power is summed per span and the
+    /// spans added in order.
+    fn pass_spans(
+        &mut self,
+        s: &mut State,
+        forces: &mut ForceModel,
+        dt: f64,
+        row_power: &mut [[f64; 2]],
+    ) {
+        forces.prepare(&self.x_next);
+        let mut scratch = forces.take_scratch();
+        let f = &*forces;
+        let n = s.x.nx();
+        let x_new = &self.x_next;
+        f.begin_block(0, x_new, None, &mut scratch);
+        let gathered = &scratch[..];
+        let xn = split_row(x_new.flat(), n);
+        let a = split_row(self.a.flat(), n);
+        self.span_power.resize(n.div_ceil(MESH_SPAN), [0.0; 2]);
+        spans_mut(s.v.flat_mut(), n)
+            .into_par_iter()
+            .zip(spans_mut(s.x.flat_mut(), n))
+            .zip(spans_mut(self.a_prev.flat_mut(), n))
+            .zip(self.span_power.par_iter_mut())
+            .zip(self.rows.par_chunks_mut(6 * MESH_SPAN))
+            .enumerate()
+            .for_each(|(k, ((((v, x_out), ap), power), tmp))| {
+                let i0 = k * MESH_SPAN;
+                let len = v[0].len();
+                let (vp, an) = tmp[..6 * len].split_at_mut(3 * len);
+                let (mut vp, mut an) = (split_row_mut(vp, len), split_row_mut(an, len));
+                for c in 0..3 {
+                    let a_c = &a[c][i0..i0 + len];
+                    for m in 0..len {
+                        vp[c][m] = predict_v(v[c][m], a_c[m], ap[c][m], dt);
+                    }
+                }
+                let [vpx, vpy, vpz] = &mut vp;
+                let [anx, any, anz] = &mut an;
+                f.accel_span(i0, x_new, [vpx, vpy, vpz], gathered, [anx, any, anz]);
+                for c in 0..3 {
+                    let (a_c, xn_c) = (&a[c][i0..i0 + len], &xn[c][i0..i0 + len]);
+                    for m in 0..len {
+                        let a_new = an[c][m];
+                        let vn = correct_v(v[c][m], a_new, a_c[m], ap[c][m], dt);
+                        v[c][m] = vn;
+                        x_out[c][m] = predict_x(xn_c[m], vn, a_new, a_c[m], dt);
+                        ap[c][m] = a_new;
+                    }
+                }
+                let [vx, vy, vz] = &v;
+                *power = f.span_power(0, i0, [vx, vy, vz]);
+            });
+        row_power[0] = self
+            .span_power
+            .iter()
+            .fold([0.0, 0.0], |t, p| [t[0] + p[0], t[1] + p[1]]);
         forces.put_scratch(scratch);
         // x <- x(t+dt); x_next <- the prediction for t+2dt.
         std::mem::swap(&mut s.x, &mut self.x_next);
@@ -368,6 +439,8 @@ impl Integrator for Beeman {
             self.pass_grid(s, forces, dt, row_power);
         } else if forces.needs_all_velocities() {
             self.pass_with_dampers(s, forces, dt, row_power);
+        } else if forces.edges.is_some() {
+            self.pass_spans(s, forces, dt, row_power);
         } else {
             self.pass(s, forces, dt, row_power);
         }
@@ -425,5 +498,56 @@ mod tests {
         assert_eq!(bits(&by_rows.a), bits(&whole.a));
         assert_eq!(bits(&by_rows.x_next), bits(&whole.x_next));
         assert_eq!(power.0, power.1);
+    }
+
+    #[test]
+    fn a_mesh_by_spans_steps_as_in_one_row_to_the_bit() {
+        // A 72 x 72 grid as a mesh: 5184 vertices, two spans; drag and a
+        // drag handle in the second span; on two threads.
+        let mut spec = ClothSpec::example();
+        (spec.grid.nx, spec.grid.ny) = (72, 72);
+        spec.damping = 0.02;
+        let spec = crate::cloth::mesh::grid_as_mesh(&spec).expect("a valid grid");
+        let p = Params::from_spec(&spec).expect("a valid spec");
+        let mesh = Mesh::new(&p);
+        assert_eq!((mesh.nx, mesh.ny), (5184, 1));
+        let mut forces = ForceModel::new(&p, &mesh, Split::new(mesh.nx, mesh.ny, 2));
+        forces.handles.push(Handle {
+            particle: 5000,
+            target: nalgebra::Vector3::new(0.3, 0.2, 0.4),
+            k: 500.0,
+            c: 2.0 * 500.0f64.sqrt(),
+        });
+        assert!(forces.edges.is_some() && !forces.needs_all_velocities());
+        let dt = 1e-4;
+        let mut one = State {
+            x: mesh.x0.clone(),
+            v: Field3::zeros(mesh.nx, mesh.ny),
+        };
+        let mut by_row = Beeman::new(mesh.nx, mesh.ny);
+        by_row.bootstrap(&one, &mut forces, dt);
+        let (mut spans, mut by_spans) = (one.clone(), by_row.clone());
+        let mut power = ([[0.0; 2]; 1], [[0.0; 2]; 1]);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("a pool");
+        pool.install(|| {
+            for _ in 0..100 {
+                by_row.pass(&mut one, &mut forces, dt, &mut power.0);
+                by_spans.pass_spans(&mut spans, &mut forces, dt, &mut power.1);
+            }
+        });
+        assert!(
+            (one.x.get(5000) - mesh.x0.get(5000)).norm() > 1e-3,
+            "the handle moved its vertex"
+        );
+        assert_eq!(bits(&one.x), bits(&spans.x));
+        assert_eq!(bits(&one.v), bits(&spans.v));
+        assert_eq!(bits(&by_row.a), bits(&by_spans.a));
+        assert_eq!(bits(&by_row.x_next), bits(&by_spans.x_next));
+        // The power is summed in another order: equal to rounding.
+        let (a, b) = (power.0[0][0], power.1[0][0]);
+        assert!(a > 0.0 && (a - b).abs() <= 1e-13 * a, "{a} vs {b}");
     }
 }
