@@ -320,10 +320,13 @@ impl Worker {
             if self.checkpointer.due(self.sim.step_index()) {
                 self.checkpoint(true);
             }
-            // Rates over a window of about a second.
+            // Rates over a window of about a second; a reset or a restore
+            // moves the step back: the window starts again there.
             let now = Instant::now();
             let wall = now.duration_since(window.0).as_secs_f64();
-            if wall >= 0.5 {
+            if self.sim.step_index() < window.2 {
+                window = (now, self.sim.time(), self.sim.step_index());
+            } else if wall >= 0.5 {
                 let mut l = lock(&self.live);
                 l.realtime_factor = (self.sim.time() - window.1) / wall;
                 l.steps_per_second = (self.sim.step_index() - window.2) as f64 / wall;

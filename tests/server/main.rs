@@ -1,6 +1,6 @@
 //! The service against a real server (spawned `telar serve`, or the app
 //! in process on 127.0.0.1:0): the contract and `api/openapi.yaml`, bad
-//! requests, cross-site protection, connections, replicas, studies,
+//! requests, cross-site protection, connections, live controls, replicas, studies,
 //! equilibrium solves, the stream's frames and protocol, shutdown.
 
 #[path = "../common/mod.rs"]
@@ -11,6 +11,7 @@ mod bad_requests;
 mod catalogue;
 mod connections;
 mod contract;
+mod controls;
 mod cross_site;
 mod equilibrium;
 mod kill;
