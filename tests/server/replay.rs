@@ -122,6 +122,15 @@ async fn drive(client: &reqwest::Client, base: &str) -> String {
         "acks in order: {steps:?}"
     );
     assert!(steps[0] > 0, "controls inside the run: {steps:?}");
+    // Enough frames to compare (a frame per 10 steps), however slowly a
+    // loaded machine keeps up with realtime.
+    let last = steps.last().copied().unwrap_or(0);
+    wait(client, &format!("{sessions}/{id}"), |v| {
+        v["step"]
+            .as_u64()
+            .is_some_and(|s| s >= (last + 100).max(400))
+    })
+    .await;
     id
 }
 
