@@ -2,7 +2,8 @@
 # The whole check of the crate, run from the repository root:
 #
 #   scripts/test.sh                    fmt, clippy, tests, the trajectory check,
-#                                      then the viewer's end-to-end test
+#                                      the Python client's tests, then the
+#                                      viewer's end-to-end test
 #   scripts/test.sh --trajectory-only  only the trajectory check
 #
 # The trajectory check runs a short example and reads its trajectory.xyz
@@ -92,6 +93,17 @@ step "scripts/check_mesh_cache.py"
 (cd tests/e2e && npm ci --no-audit --no-fund)
 step "gltf-validator cloth.glb"
 node tests/e2e/validate_glb.mjs "$tmp/mesh/cloth.glb" 331
+
+# (c3) The Python client (clients/python), installed into a fresh virtual
+# environment as a user would (pip install ./clients/python), its tests
+# against a real `telar serve` of the build they start themselves.
+if [[ $lint_and_test == 1 ]]; then
+    step "Python client: pip install './clients/python[test]' into a fresh .venv-client; pytest"
+    rm -rf .venv-client
+    "${PYTHON:-python3}" -m venv .venv-client
+    .venv-client/bin/pip install --quiet --disable-pip-version-check './clients/python[test]'
+    TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python -m pytest -q -p no:cacheprovider clients/python/tests
+fi
 
 # (d) The browser viewer, end to end, against the server just built.
 if [[ $lint_and_test == 1 ]]; then
