@@ -57,16 +57,14 @@ impl EdgeSprings {
         let sp = &mesh.springs;
         let len = n.div_ceil(BLOCK) * slots * BLOCK;
         let mut other = vec![0; len];
-        for p in 0..n {
-            for s in 0..slots {
-                other[entry(slots, p, s)] = p as u32;
-            }
-        }
         let mut spring = vec![u32::MAX; len];
         let mut k = vec![0.0; len];
         let mut rest = vec![1.0; len];
         for p in 0..n {
             let (e0, e1) = (links.start[p] as usize, links.start[p + 1] as usize);
+            for s in e1 - e0..slots {
+                other[entry(slots, p, s)] = p as u32;
+            }
             for (s, e) in (e0..e1).enumerate() {
                 let at = entry(slots, p, s);
                 let sid = links.spring[e] as usize;
