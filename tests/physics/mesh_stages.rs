@@ -6,17 +6,16 @@
 use nalgebra::Vector3;
 
 use crate::common::sim;
+use crate::meshes::mesh_spec;
 use telar::cloth::shape::{Builtin, MeshSpec};
 use telar::cloth::spec::{
-    ClothSpec, GridSpec, PinSpec, StrainLimitSpec, TearingSpec, WindModelName, WindSpec,
+    ClothSpec, PinSpec, StrainLimitSpec, TearingSpec, WindModelName, WindSpec,
 };
 
 /// A 1 m square mesh in the x-z plane (spacing 0.1 m), K = 1000 N/m, 10 g
 /// vertices, pinned along z = 0.
 fn square() -> ClothSpec {
-    let mut s = ClothSpec::example();
-    s.grid = GridSpec::default();
-    s.mesh = Some(MeshSpec {
+    let mut s = mesh_spec(MeshSpec {
         builtin: Some(Builtin::Rectangle),
         spacing: Some(0.1),
         ..MeshSpec::default()
@@ -25,10 +24,7 @@ fn square() -> ClothSpec {
         groups: vec!["top".into()],
         ..PinSpec::default()
     };
-    s.springs.stiffness = 1000.0;
-    s.particle_mass = 0.01;
     s.damping = 0.01;
-    s.integrator.dt = 1e-4;
     s
 }
 

@@ -82,8 +82,9 @@ fn builtin(shape: Builtin, spacing: f64) -> MeshSpec {
     }
 }
 
-/// A spec with `mesh` and the material of the example, no pins.
-fn mesh_spec(mesh: MeshSpec) -> ClothSpec {
+/// A spec with `mesh` and the material of the example, no pins:
+/// K = 1000 N/m, 10 g vertices, no damping, dt = 1e-4 s.
+pub fn mesh_spec(mesh: MeshSpec) -> ClothSpec {
     let mut s = ClothSpec::example();
     s.grid = GridSpec::default();
     s.mesh = Some(mesh);
