@@ -2,7 +2,8 @@
 # The whole check of the crate, run from the repository root:
 #
 #   scripts/test.sh                    fmt, clippy, tests, the trajectory check,
-#                                      the Python client's tests, then the
+#                                      the Python client's tests, promtool on
+#                                      a live server's /metrics, then the
 #                                      viewer's end-to-end test
 #   scripts/test.sh --trajectory-only  only the trajectory check
 #
@@ -34,6 +35,9 @@ case "${1:-}" in
 esac
 
 step() { printf '\n== %s\n' "$*"; }
+
+# (0) Debian packages the checks need, when missing (scripts/install-deps.sh).
+bash scripts/install-deps.sh
 
 # (a) Python environment with OVITO and ASE.
 venv=.venv
@@ -103,6 +107,13 @@ if [[ $lint_and_test == 1 ]]; then
     "${PYTHON:-python3}" -m venv .venv-client
     .venv-client/bin/pip install --quiet --disable-pip-version-check './clients/python[test]'
     TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python -m pytest -q -p no:cacheprovider clients/python/tests
+fi
+
+# (c4) A live server's /metrics after a short load, checked by Prometheus's
+# promtool (Debian's prometheus package) and for its histograms.
+if [[ $lint_and_test == 1 ]]; then
+    step "scripts/check_metrics.sh (promtool check metrics on a live server)"
+    bash scripts/check_metrics.sh target/debug/telar
 fi
 
 # (d) The browser viewer, end to end, against the server just built.

@@ -7,7 +7,6 @@
 use std::io;
 use std::pin::Pin;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::task::{Context, Poll};
 use std::time::Duration;
 
@@ -37,13 +36,31 @@ pub struct ConnectionLimits {
     pub max_connections: usize,
 }
 
-/// Connection counts for `/metrics`.
-#[derive(Debug, Default)]
+/// Connection counts for `/metrics` (`telar_connections`,
+/// `telar_connections_refused_total`).
+#[derive(Debug)]
 pub struct ConnectionStats {
     /// Open now.
-    pub open: AtomicUsize,
+    pub open: prometheus::IntGauge,
     /// Turned away at the cap.
-    pub refused: AtomicU64,
+    pub refused: prometheus::IntCounter,
+}
+
+impl Default for ConnectionStats {
+    fn default() -> Self {
+        Self {
+            open: prometheus::IntGauge::new(
+                "telar_connections",
+                "Open connections, WebSocket streams included.",
+            )
+            .expect("a valid metric name"),
+            refused: prometheus::IntCounter::new(
+                "telar_connections_refused_total",
+                "Connections turned away at --max-connections.",
+            )
+            .expect("a valid metric name"),
+        }
+    }
 }
 
 /// What a connection past the cap is told before it is closed.
@@ -82,7 +99,7 @@ pub async fn serve_connections(
                     }
                 };
                 let Ok(place) = Arc::clone(&places).try_acquire_owned() else {
-                    stats.refused.fetch_add(1, Ordering::Relaxed);
+                    stats.refused.inc();
                     // Best effort, never waiting: the socket is closed next.
                     let _ = stream.try_write(REFUSAL);
                     continue;
@@ -168,7 +185,7 @@ struct Counted<S> {
 
 impl<S> Counted<S> {
     fn new(stream: S, place: OwnedSemaphorePermit, stats: Arc<ConnectionStats>) -> Self {
-        stats.open.fetch_add(1, Ordering::Relaxed);
+        stats.open.inc();
         Self {
             io: TokioIo::new(stream),
             _place: place,
@@ -179,7 +196,7 @@ impl<S> Counted<S> {
 
 impl<S> Drop for Counted<S> {
     fn drop(&mut self) {
-        self.stats.open.fetch_sub(1, Ordering::Relaxed);
+        self.stats.open.dec();
     }
 }
 

@@ -11,6 +11,7 @@ mod file_download;
 mod guard;
 mod json_body;
 pub mod listen;
+mod metrics;
 mod offload;
 pub mod replica;
 mod routes;
@@ -84,6 +85,8 @@ pub struct AppState {
     pub solves: Arc<crate::session::solves::Solves>,
     /// Open and refused connections.
     pub connections: Arc<listen::ConnectionStats>,
+    /// What `/metrics` shows.
+    pub metrics: Arc<metrics::Metrics>,
     /// Turns true when the server begins to shut down.
     pub shutdown: watch::Receiver<bool>,
     /// Whether requests need a token.
@@ -104,13 +107,16 @@ impl AppState {
         let store = Arc::new(Store::open(&config.database, &config.data_dir)?);
         let (tx, rx) = watch::channel(false);
         let replica = config.replica.name.as_deref();
+        let registry = Arc::new(Registry::new(
+            config.limits.clone(),
+            &config.data_dir,
+            replica,
+            Arc::clone(&store),
+        ));
+        let connections = Arc::new(listen::ConnectionStats::default());
+        let metrics = Arc::new(metrics::Metrics::new(&registry.counters, &connections));
         let state = Self {
-            registry: Arc::new(Registry::new(
-                config.limits.clone(),
-                &config.data_dir,
-                replica,
-                Arc::clone(&store),
-            )),
+            registry,
             studies: Arc::new(StudyRegistry::new(
                 &config.study_limits,
                 &config.data_dir,
@@ -130,7 +136,8 @@ impl AppState {
             solves: Arc::new(crate::session::solves::Solves::new(
                 config.limits.max_equilibrium_solves,
             )),
-            connections: Arc::new(listen::ConnectionStats::default()),
+            connections,
+            metrics,
             shutdown: rx,
             auth: config.auth,
             tickets: Arc::new(auth::Tickets::default()),
@@ -158,6 +165,10 @@ pub fn app(state: AppState) -> Router {
             guard::guard,
         ))
         .layer(axum::middleware::from_fn(access_log))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            metrics::record,
+        ))
         .layer(DefaultBodyLimit::max(limit))
         .layer(axum::Extension(json_body::BodyLimit(limit)))
         .with_state(state)

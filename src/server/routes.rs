@@ -2,14 +2,13 @@
 //! [`routes`] is the router; `tests/server/openapi.rs` checks it against
 //! `api/openapi.yaml`.
 
-use std::fmt::Write as _;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use axum::Json;
 use axum::Router;
 use axum::extract::{Path, State};
-use axum::http::{StatusCode, header};
+use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::{MethodRouter, delete, get, post, put};
 use serde::Serialize;
@@ -23,7 +22,7 @@ use super::{ApiError, AppState, cache_route, equilibrium_route, runs_route, stud
 use crate::session::run_log;
 use crate::session::{
     Ack, Control, CreateRequest, DragTo, ForkRequest, GridPoint, Live, Mode, ReplayRequest,
-    RestoreRequest, Session, Status, WindChange,
+    RestoreRequest, Session, WindChange,
 };
 
 /// Every route: method, path, handler. The router is built from this table.
@@ -33,7 +32,7 @@ pub fn routes() -> Vec<(&'static str, &'static str, MethodRouter<AppState>)> {
         ("get", "/static/{name}", get(super::assets::file)),
         ("get", "/healthz", get(healthz)),
         ("get", "/readyz", get(readyz)),
-        ("get", "/metrics", get(metrics)),
+        ("get", "/metrics", get(super::metrics::metrics)),
         ("get", "/api/v1/replica", get(replica)),
         ("get", "/api/v1/sessions", get(list_sessions)),
         ("post", "/api/v1/sessions", post(create_session)),
@@ -215,101 +214,6 @@ async fn replica(State(state): State<AppState>) -> Json<ReplicaView> {
         studies: state.studies.list().len(),
         ready: !state.registry.is_shutting_down(),
     })
-}
-
-async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
-    let sessions = state.registry.list();
-    let mut out = String::new();
-    let _ = writeln!(out, "# HELP telar_sessions Sessions by status.");
-    let _ = writeln!(out, "# TYPE telar_sessions gauge");
-    for status in [
-        Status::Running,
-        Status::Paused,
-        Status::Finished,
-        Status::Diverged,
-        Status::Stopped,
-    ] {
-        let n = sessions
-            .iter()
-            .filter(|s| s.live().status == status)
-            .count();
-        let _ = writeln!(out, "telar_sessions{{status=\"{}\"}} {n}", status.name());
-    }
-    let _ = writeln!(
-        out,
-        "# HELP telar_steps_per_second Steps per second of each session."
-    );
-    let _ = writeln!(out, "# TYPE telar_steps_per_second gauge");
-    for s in &sessions {
-        let _ = writeln!(
-            out,
-            "telar_steps_per_second{{session=\"{}\"}} {}",
-            s.id,
-            s.live().steps_per_second
-        );
-    }
-    let _ = writeln!(out, "# HELP telar_studies Studies by status.");
-    let _ = writeln!(out, "# TYPE telar_studies gauge");
-    for (status, n) in studies::counts(&state) {
-        let _ = writeln!(out, "telar_studies{{status=\"{status}\"}} {n}");
-    }
-    let c = &state.registry.counters;
-    for (name, help, kind, value) in [
-        (
-            "telar_frames_sent_total",
-            "Binary frames sent to WebSocket clients.",
-            "counter",
-            c.frames_sent.load(Ordering::Relaxed),
-        ),
-        (
-            "telar_frames_dropped_total",
-            "Frames a client skipped because it was slower than the session.",
-            "counter",
-            c.frames_dropped.load(Ordering::Relaxed),
-        ),
-        (
-            "telar_websocket_clients",
-            "WebSocket clients connected.",
-            "gauge",
-            c.ws_clients.load(Ordering::Relaxed) as u64,
-        ),
-        (
-            "telar_sessions_created_total",
-            "Sessions created.",
-            "counter",
-            c.sessions_created.load(Ordering::Relaxed),
-        ),
-        (
-            "telar_equilibrium_solves",
-            "Equilibrium solves running.",
-            "gauge",
-            state.solves.running() as u64,
-        ),
-        (
-            "telar_connections",
-            "Open connections, WebSocket streams included.",
-            "gauge",
-            state.connections.open.load(Ordering::Relaxed) as u64,
-        ),
-        (
-            "telar_connections_refused_total",
-            "Connections turned away at --max-connections.",
-            "counter",
-            state.connections.refused.load(Ordering::Relaxed),
-        ),
-        (
-            "telar_ws_slow_clients_closed_total",
-            "WebSocket clients closed (1008) for taking no message, or answering no ping, within --ws-send-timeout.",
-            "counter",
-            c.ws_slow_clients_closed.load(Ordering::Relaxed),
-        ),
-    ] {
-        let _ = writeln!(
-            out,
-            "# HELP {name} {help}\n# TYPE {name} {kind}\n{name} {value}"
-        );
-    }
-    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
 }
 
 async fn list_sessions(State(state): State<AppState>, Who(who): Who) -> Json<Value> {

@@ -177,11 +177,7 @@ impl Drop for ClientGuard {
     fn drop(&mut self) {
         self.session.clients.fetch_sub(1, Ordering::AcqRel);
         self.session.touch();
-        self.state
-            .registry
-            .counters
-            .ws_clients
-            .fetch_sub(1, Ordering::AcqRel);
+        self.state.registry.counters.ws_clients.dec();
     }
 }
 
@@ -272,7 +268,7 @@ async fn sleep_until(at: Option<tokio::time::Instant>) {
 
 async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
     let counters = &state.registry.counters;
-    counters.ws_clients.fetch_add(1, Ordering::AcqRel);
+    counters.ws_clients.inc();
     let _guard = ClientGuard {
         session: Arc::clone(&session),
         state: state.clone(),
@@ -306,9 +302,7 @@ async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
             if let (Some(prev), Some(latest)) = (last_seq, latest)
                 && latest > prev
             {
-                counters
-                    .frames_dropped
-                    .fetch_add(latest - prev, Ordering::Relaxed);
+                counters.frames_dropped.inc_by(latest - prev);
             }
             tracing::info!(session = %session.id, %reason, "closing a slow WebSocket client");
             // Its socket may take nothing more: the close frame gets out
@@ -316,9 +310,7 @@ async fn client(socket: WebSocket, session: Arc<Session>, state: AppState) {
             let wait = limits.ws_send_timeout.min(Duration::from_secs(1));
             out.close(ws_close::frame(ws_close::POLICY, reason), wait)
                 .await;
-            counters
-                .ws_slow_clients_closed
-                .fetch_add(1, Ordering::Relaxed);
+            counters.ws_slow_clients_closed.inc();
         }
     }
 }
@@ -364,7 +356,7 @@ async fn run(
                 }
                 let Some(frame) = frames.borrow_and_update().clone() else { continue };
                 if let Some(prev) = *last_seq && frame.seq > prev + 1 {
-                    counters.frames_dropped.fetch_add(frame.seq - prev - 1, Ordering::Relaxed);
+                    counters.frames_dropped.inc_by(frame.seq - prev - 1);
                 }
                 *last_seq = Some(frame.seq);
                 if frame.seq % sub.every != 0 || last_sent.elapsed() < sub.min_interval {
@@ -373,7 +365,7 @@ async fn run(
                 last_sent = Instant::now();
                 let sent = send_frame(out, &frame, &sub).await;
                 if sent.is_ok() {
-                    counters.frames_sent.fetch_add(1, Ordering::Relaxed);
+                    counters.frames_sent.inc();
                 }
                 sent
             }

@@ -8,6 +8,7 @@
 //! look up, insert or remove, never across an await or a blocking call.
 
 pub mod checkpoints;
+pub mod counters;
 mod frame;
 pub mod recovery;
 pub mod retention;
@@ -18,7 +19,7 @@ mod worker;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
@@ -31,6 +32,8 @@ pub use frame::{Event, Frame, Status, hex as frame_hash};
 
 use crate::cloth::{ClothSpec, Observables, Params, Simulation, SpecError};
 use crate::store::{Principal, RunKind, RunQuery, RunRecord, Store};
+
+pub use counters::Counters;
 
 /// `who`'s `max_stored_bytes` quota against what its runs on `replica`
 /// keep under `data_dir`.
@@ -564,18 +567,6 @@ impl Session {
     }
 }
 
-/// Counters for `/metrics`.
-#[derive(Debug, Default)]
-pub struct Counters {
-    pub frames_sent: AtomicU64,
-    pub frames_dropped: AtomicU64,
-    pub ws_clients: AtomicUsize,
-    pub sessions_created: AtomicU64,
-    /// WebSocket clients closed (1008) for not keeping up: a send not
-    /// taken, or a ping not answered, within the send timeout.
-    pub ws_slow_clients_closed: AtomicU64,
-}
-
 /// All sessions, the limits and the data directory.
 #[derive(Debug)]
 pub struct Registry {
@@ -973,11 +964,10 @@ impl Registry {
             script: how.script,
             checkpoints: self.limits.checkpoints,
             owner: who.owner.clone(),
+            step_seconds: self.counters.step_seconds.clone(),
         });
         lock(&self.sessions).insert(id, Arc::clone(&session));
-        self.counters
-            .sessions_created
-            .fetch_add(1, Ordering::Relaxed);
+        self.counters.sessions_created.inc();
         Ok(session)
     }
 

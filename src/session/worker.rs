@@ -56,6 +56,8 @@ pub(super) struct Start {
     pub checkpoints: CheckpointPolicy,
     /// The id of the token that made it.
     pub owner: String,
+    /// Where the wall time of its steps is observed (`/metrics`).
+    pub step_seconds: prometheus::Histogram,
 }
 
 pub(super) fn start(start: Start) -> Arc<Session> {
@@ -70,6 +72,7 @@ pub(super) fn start(start: Start) -> Arc<Session> {
         script,
         checkpoints,
         owner,
+        step_seconds,
     } = start;
     let params = sim.params().clone();
     let recording = req.record.then(|| folder.clone());
@@ -157,6 +160,7 @@ pub(super) fn start(start: Start) -> Arc<Session> {
         unpaced: false,
         script,
         record_next: 0,
+        step_seconds,
     };
     let handle = std::thread::Builder::new()
         .name(format!("telar-{id}"))
@@ -198,6 +202,8 @@ struct Worker {
     rest: RestDetector,
     /// Slice lengths for stepping.
     slicer: Slicer,
+    /// Observes each slice's wall time per step.
+    step_seconds: prometheus::Histogram,
     /// Resets applied so far (a reset cuts a frame short).
     resets: u64,
     /// The catalogue, told how the session ended.
@@ -410,8 +416,15 @@ impl Worker {
         let mut left = steps;
         while left > 0 {
             let upto = self.script_bound(left);
+            let started = Instant::now();
             match self.slicer.advance(&mut self.sim, upto) {
-                Ok(n) => left -= n,
+                Ok(n) => {
+                    if n > 0 {
+                        let wall = started.elapsed().as_secs_f64();
+                        self.step_seconds.observe(wall / n as f64);
+                    }
+                    left -= n;
+                }
                 Err(e) => {
                     self.end(Status::Diverged, Some(e.to_string()));
                     return Sliced::Ended;

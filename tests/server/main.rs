@@ -16,6 +16,7 @@ mod cross_site;
 mod equilibrium;
 mod kill;
 mod meshes;
+mod metrics;
 mod openapi;
 mod replay;
 mod replicas;
