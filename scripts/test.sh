@@ -2,9 +2,9 @@
 # The whole check of the crate, run from the repository root:
 #
 #   scripts/test.sh                    fmt, clippy, tests, the trajectory check,
-#                                      the Python client's tests, promtool on
-#                                      a live server's /metrics, then the
-#                                      viewer's end-to-end test
+#                                      the Python client's tests and notebooks,
+#                                      promtool on a live server's /metrics,
+#                                      then the viewer's end-to-end test
 #   scripts/test.sh --trajectory-only  only the trajectory check
 #
 # The trajectory check runs a short example and reads its trajectory.xyz
@@ -102,11 +102,15 @@ node tests/e2e/validate_glb.mjs "$tmp/mesh/cloth.glb" 331
 # environment as a user would (pip install ./clients/python), its tests
 # against a real `telar serve` of the build they start themselves.
 if [[ $lint_and_test == 1 ]]; then
-    step "Python client: pip install './clients/python[test]' into a fresh .venv-client; pytest"
+    step "Python client: pip install './clients/python[test,notebooks]' into a fresh .venv-client; pytest"
     rm -rf .venv-client
     "${PYTHON:-python3}" -m venv .venv-client
-    .venv-client/bin/pip install --quiet --disable-pip-version-check './clients/python[test]'
+    .venv-client/bin/pip install --quiet --disable-pip-version-check './clients/python[test,notebooks]'
     TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python -m pytest -q -p no:cacheprovider clients/python/tests
+    # The notebooks (examples/notebooks), executed against a server of
+    # their own; the executed notebooks and their plots go to out/notebooks.
+    step "notebooks: scripts/run_notebooks.py out/notebooks"
+    TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python scripts/run_notebooks.py out/notebooks
 fi
 
 # (c4) A live server's /metrics after a short load, checked by Prometheus's
