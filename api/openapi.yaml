@@ -20,8 +20,11 @@ info:
     `batch` session steps as fast as it can, publishes a frame every
     `run.record_interval` s of simulated time, and ends as `finished` after
     `run.duration` (or earlier, with `run.stop_at_rest`, once the cloth is
-    at rest). Only a batch session may `record` its run to
-    `trajectory.xyz`, `series.csv` and `summary.json`, downloadable from
+    at rest). A session created with `record: true` writes its run to
+    `trajectory.xyz`, `series.csv` and `summary.json` (a batch session every
+    frame, a realtime one the first frame at or past each multiple of
+    `run.record_interval`); every session keeps its log (`session.json`,
+    `controls.jsonl`, `hashes.csv`). All are downloadable from
     `/api/v1/sessions/{id}/files/{name}`.
 
     **Units** are SI throughout: metres, seconds, kilograms, newtons (N),
@@ -41,7 +44,7 @@ info:
     | status | code | when |
     |---|---|---|
     | 307 | `elsewhere` | the id names another replica, which a peer answers to; `Location` is the same path and query there (see **Many replicas**) |
-    | 400 | `malformed_json` | the body is not JSON (syntax error, empty, not UTF-8, text after the object) |
+    | 400 | `malformed_json` | the body is not JSON (syntax error, empty, not UTF-8, text after the object); `field` is the path of the value where the syntax breaks (`body` at the top level, `spec.grid` inside the spec's `grid`), absent when the body is not UTF-8 |
     | 400 | `bad_body` | the body could not be read |
     | 400 | `bad_path` | a path segment is not what it must be: not UTF-8 once percent-decoded (`%FF`; `field` names the parameter, or `path` off the routes), or `{i}` or `{j}` not an integer of 0 or more |
     | 400 | `not_websocket` | the stream route was asked without a WebSocket upgrade |
@@ -52,17 +55,25 @@ info:
     | 404 | `replica_gone` | the id names another replica that no peer answers to now: it stopped, and its sessions ended with it |
     | 409 | `session_ended` | a control operation sent to a session that has ended |
     | 409 | `not_ready` | `summary.json` asked for before the session has ended, or a study's file while it runs |
+    | 409 | `no_checkpoint` | a restore of a session that wrote no checkpoint, or none that reads |
+    | 409 | `not_finished` | a mesh cache of a run that has not ended |
+    | 409 | `unreadable` | a mesh cache of a run whose folder has no finished recording (`summary.json`, `trajectory.xyz`) or one that does not read |
     | 413 | `body_too_large` | the body is over the server's limit (1 MiB by default) |
     | 415 | `unsupported_media_type` | a body sent without `Content-Type: application/json`, or a body-less POST, PUT or DELETE with a `Content-Type` other than `application/json` |
     | 422 | `invalid_body` | JSON of the wrong shape: unknown field, missing field, wrong type, `null` (see **Integers and null**) |
     | 422 | `invalid_spec` | a cloth or study spec that breaks a rule; the message lists every problem, `field` names the first |
-    | 422 | `invalid_value` | a value out of its range (`speed`, `fps`, `threads`, `record`, a grid index, a wind or drag value, an unknown built-in study) or over a per-session or per-study limit |
+    | 422 | `invalid_value` | a value out of its range (`speed`, `fps`, `threads`, a grid index, a wind or drag value, an unknown built-in study, a query parameter of `GET /api/v1/runs`) or over a per-session or per-study limit |
+    | 422 | `cannot_keep_up` | a realtime session asked with `strict_realtime` that its realtime estimate says cannot keep up (`field` is `strict_realtime`; the message has the figures) |
+    | 422 | `too_large` | a mesh cache of more than 16 777 216 position values (frames x particles x 3) |
     | 405 | `method_not_allowed` | a method the path does not take (`PUT /api/v1/sessions`, or an unknown method) |
-    | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session, studies running |
+    | 429 | `limit_reached` | a server-wide limit: sessions, total particles, clients of a session, studies running, equilibrium solves running |
     | 429 | `busy` | a session has too many control operations waiting (64) |
     | 429 | `quota_exceeded` | a quota of the token (`field` names it: `max_sessions`, `max_particles`, `max_studies`, `max_stored_bytes`) |
     | 429 | `rate_limited` | more requests a second from this address or token than `--rate-limit`; `Retry-After` says in how many seconds to try again |
-    | 503 | `unavailable` | a session did not answer a control operation within 10 s |
+    | 502 | `bad_peer` | the id names another replica, whose advertised URL cannot be put into `Location` |
+    | 503 | `limit_reached` | a new connection past `--max-connections` (answered and closed before any request is read) |
+    | 500 | `internal` | the server failed on the request (its log says why; the body never does) |
+    | 503 | `unavailable` | a session did not answer a control operation within 10 s, or the server is shutting down |
     | 503 | `store_unavailable` | the run catalogue (SQLite or PostgreSQL) failed; nothing was started |
     | 503 | `shutting_down` | `/readyz`, or a new session or study, while the server shuts down |
 
@@ -231,6 +242,8 @@ paths:
           schema:
             type: string
       responses:
+        '400':
+          $ref: '#/components/responses/BadPath'
         '200':
           description: The file, with its content type.
           content:
@@ -238,6 +251,9 @@ paths:
               schema:
                 type: string
             text/css:
+              schema:
+                type: string
+            text/html:
               schema:
                 type: string
         '404':
@@ -333,6 +349,9 @@ paths:
         | `telar_connections` | gauge | open connections, WebSocket streams included |
         | `telar_connections_refused_total` | counter | connections turned away at `--max-connections` |
         | `telar_ws_slow_clients_closed_total` | counter | WebSocket clients closed (1008) for taking no message, or answering no ping, within `--ws-send-timeout` |
+        | `http_server_request_duration_seconds{http_request_method,http_route,http_response_status_code}` | histogram | each HTTP request's time to its response's head (OpenTelemetry's `http.server.request.duration`); the route is its pattern (`/api/v1/sessions/{id}`), empty when none matched; a method outside the standard nine is `_OTHER` |
+        | `telar_step_duration_seconds` | histogram | the wall time of one step, averaged over each slice of steps a session's worker takes at once (one observation per slice) |
+        | `telar_build_info{version,target_arch,target_os,profile}` | gauge | 1: what is running |
       responses:
         '200':
           description: The metrics.
@@ -430,8 +449,8 @@ paths:
         Refused with 422 `invalid_spec` for a spec that breaks a rule (every
         problem is in the message, the first one's path, prefixed `spec.`, in
         `field`), 404 `not_found` for a replay of a session with no log
-        here, 422 `invalid_value` for `speed`, `fps`, `threads`,
-        `record` out of range or more particles than the per-session limit
+        here, 422 `invalid_value` for `speed`, `fps` or `threads`
+        out of range, a `replay` that is not a session id, or more particles than the per-session limit
         (`field` `spec.grid`), 429 `limit_reached` when the session or
         total-particle limit would be passed, and 503 `shutting_down` once the
         server has begun to shut down.
@@ -521,22 +540,43 @@ paths:
                       message: "spec.grid.nx: must be between 1 and 2048, got 0; spec.springs.topology: must be 4, 8 or 12, got 6"
                       field: spec.grid.nx
                 invalid_value:
-                  summary: A realtime session that asks to record
+                  summary: Too many worker threads
                   value:
                     error:
                       code: invalid_value
-                      message: "record: only batch sessions record"
-                      field: record
-        '429':
-          description: A server-wide limit would be passed.
+                      message: "threads: must be between 1 and 16, got 17"
+                      field: threads
+        '404':
+          description: 'A replay (`{"replay": ID}`) of a session with no log on this server (or another token''s).'
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
               example:
-                error:
-                  code: limit_reached
-                  message: 32 sessions are open, the limit; delete one first
+                error: { code: not_found, message: no session s4 with a log on this server }
+        '429':
+          description: |
+            A server-wide limit would be passed (`limit_reached`), or a quota
+            of the token (`quota_exceeded`, `field` names it), or the rate
+            limit (`rate_limited`, with `Retry-After`).
+          headers:
+            Retry-After:
+              description: Seconds to wait (the rate limit only).
+              schema:
+                type: integer
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+              examples:
+                limit:
+                  value:
+                    error:
+                      code: limit_reached
+                      message: 32 sessions are open, the limit; delete one first
+                quota:
+                  value:
+                    error: { code: quota_exceeded, field: max_sessions, message: 'this token has 1 sessions, its quota max_sessions = 1; delete one first' }
         '503':
           description: The server is shutting down and takes no new sessions.
           content:
@@ -555,6 +595,8 @@ paths:
       summary: Show a session
       description: The session's settings and live state. Counts as activity for the idle timeout.
       responses:
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -587,6 +629,10 @@ paths:
         request, and its place (in `--max-sessions` and
         `--max-total-particles`) is freed only once its worker has stopped.
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -623,6 +669,10 @@ paths:
         Stops stepping; the session becomes `paused` and keeps its state.
         Pausing a paused session does nothing and still answers 200. No body.
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -650,6 +700,10 @@ paths:
         `running`. Resuming a running session does nothing and still
         answers 200. No body.
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -678,6 +732,10 @@ paths:
         made since are dropped. A paused session stays paused. A frame of
         the new state and a `pinned` event are published at once. No body.
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -818,6 +876,8 @@ paths:
         Unpinning a free particle does nothing. WebSocket clients get a
         `pinned` event with the whole new list.
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -912,6 +972,8 @@ paths:
       summary: Release a dragged particle
       description: Removes the drag handle of particle `(i, j)`. Releasing a particle that is not dragged does nothing.
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -956,6 +1018,18 @@ paths:
               $ref: '#/components/schemas/ForkRequest'
             example: { at_step: 1200 }
       responses:
+        '503':
+          description: 'The server is shutting down (`shutting_down`), or the run catalogue failed (`store_unavailable`); nothing was started.'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -981,7 +1055,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Error'
               example:
-                error: { code: invalid_value, field: at_step, message: 'session s1 published no frame at step 7; its frames are at steps 0, 33, 66, ...' }
+                error: { code: invalid_value, field: at_step, message: 'session s1 published no frame at step 7; its frames are at steps 0, 33, 66, 99, 132, ... (its hashes.csv lists them all)' }
   /api/v1/sessions/{id}/ticket:
     parameters:
       - $ref: '#/components/parameters/SessionId'
@@ -998,14 +1072,17 @@ paths:
         only and is never logged. Why a ticket and not the token in
         `Sec-WebSocket-Protocol`: see `api/stream.md`.
       requestBody:
-        required: true
+        required: false
+        description: 'Not read: send none, or `{}` (a body sent must be `Content-Type: application/json`, as on every POST).'
         content:
           application/json:
-            schema:
-              type: object
-              additionalProperties: false
+            schema: {}
             example: {}
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '201':
           description: The ticket.
           content:
@@ -1058,6 +1135,18 @@ paths:
               $ref: '#/components/schemas/RestoreRequest'
             example: {}
       responses:
+        '503':
+          description: 'The server is shutting down (`shutting_down`), or the run catalogue failed (`store_unavailable`); nothing was started.'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '413':
+          $ref: '#/components/responses/BodyTooLarge'
+        '400':
+          $ref: '#/components/responses/MalformedJson'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1103,6 +1192,8 @@ paths:
         stream, whose binary frames carry the same numbers far more
         compactly. Works on ended sessions too (their last frame).
       responses:
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1136,10 +1227,11 @@ paths:
     get:
       tags: [data]
       operationId: getFile
-      summary: Download a file of a recorded session
+      summary: Download a file of a session
       description: |
-        One of the three files a recorded (`record: true`) batch session
-        writes, sent whole with `Content-Disposition: attachment;
+        One of the three files a recorded (`record: true`) session writes,
+        or one of the three files of the log every session keeps, sent
+        whole with `Content-Disposition: attachment;
         filename="{id}-{name}"`:
 
         | name | type | what |
@@ -1153,8 +1245,11 @@ paths:
 
         `trajectory.xyz` and `series.csv` may be fetched while the session
         runs (what has been written so far); `summary.json` only once it has
-        ended (409 `not_ready` before).
+        ended (409 `not_ready` before). The log's files may be fetched at any
+        moment.
       responses:
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1186,23 +1281,28 @@ paths:
             application/json:
               schema:
                 type: object
-                description: The run's summary (see the table above).
+                description: The run's summary, or what was asked (`session.json`; see the table above).
                 additionalProperties: true
+            application/jsonl:
+              schema:
+                type: string
+              example: |
+                {"step":1200,"frame":13,"control":{"op":"pause"}}
         '404':
           description: |
-            No such session; a name that is not one of the three; a session
-            that does not record; or the file is not there.
+            No such session; a name that is not one of the six; a recording
+            file of a session that does not record; or the file is not there.
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
               examples:
                 name:
-                  summary: Not one of the three names
+                  summary: Not one of the six names
                   value:
                     error:
                       code: not_found
-                      message: no file "run.log"; the files are trajectory.xyz, series.csv and summary.json
+                      message: no file "run.log"; the files are trajectory.xyz, series.csv and summary.json (when it records) and session.json, controls.jsonl, hashes.csv
                       field: name
                 not_recorded:
                   summary: A session that does not record
@@ -1302,7 +1402,7 @@ paths:
               schema:
                 type: string
         '400':
-          description: Not a WebSocket upgrade request.
+          description: Not a WebSocket upgrade request (`not_websocket`), or the id is not UTF-8 once percent-decoded (`bad_path`).
           content:
             application/json:
               schema:
@@ -1324,7 +1424,7 @@ paths:
         '404':
           $ref: '#/components/responses/NoSession'
         '429':
-          description: The session already has its limit of WebSocket clients.
+          description: The session already has its limit of WebSocket clients (`limit_reached`), or the rate limit (`rate_limited`, with `Retry-After`).
           content:
             application/json:
               schema:
@@ -1391,7 +1491,12 @@ paths:
         '400':
           $ref: '#/components/responses/MalformedJson'
         '429':
-          description: '`--max-equilibrium-solves` solves are running.'
+          description: '`--max-equilibrium-solves` solves are running (`limit_reached`), or the rate limit (`rate_limited`, with `Retry-After`).'
+          headers:
+            Retry-After:
+              description: Seconds to wait (the rate limit only).
+              schema:
+                type: integer
           content:
             application/json:
               schema:
@@ -1492,6 +1597,8 @@ paths:
       operationId: getRun
       summary: One run from the catalogue, with its spec
       responses:
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1527,12 +1634,21 @@ paths:
       operationId: getRunFile
       summary: Download a file of a run
       description: |
-        One of the files the run's `files` lists (a recorded session's
-        `trajectory.xyz`, `series.csv`, `summary.json`; a study's tables,
-        plots and report), sent whole with `Content-Disposition: attachment;
+        One of the files the run's `files` lists (a session's log,
+        `session.json`, `controls.jsonl` and `hashes.csv`, and a recorded
+        one's `trajectory.xyz`, `series.csv`, `summary.json`; a study's
+        tables, plots and report), sent whole with `Content-Disposition: attachment;
         filename="{id}-{name}"` and a type by extension. Files are listed
         once the run has ended. Any other name is 404 (names, never paths).
       responses:
+        '503':
+          description: The catalogue cannot be read.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1540,8 +1656,36 @@ paths:
         '429':
           $ref: '#/components/responses/TooMany'
         '200':
-          description: The file.
+          description: 'The file, typed by its extension: `.csv` `text/csv`, `.xyz` `chemical/x-xyz`, `.json` `application/json`, `.jsonl` `application/jsonl`, `.svg` `image/svg+xml`, `.png` `image/png`, `.md` `text/markdown`, any other `application/octet-stream`.'
+          headers:
+            Content-Disposition:
+              description: '`attachment; filename="{id}-{name}"`.'
+              schema:
+                type: string
           content:
+            text/csv:
+              schema:
+                type: string
+            chemical/x-xyz:
+              schema:
+                type: string
+            application/json:
+              schema:
+                type: object
+                additionalProperties: true
+            application/jsonl:
+              schema:
+                type: string
+            image/svg+xml:
+              schema:
+                type: string
+            image/png:
+              schema:
+                type: string
+                contentEncoding: binary
+            text/markdown:
+              schema:
+                type: string
             application/octet-stream:
               schema:
                 type: string
@@ -1578,6 +1722,14 @@ paths:
         more than 16 777 216 position values (frames x particles x 3) is
         refused (422 `too_large`).
       responses:
+        '503':
+          description: The catalogue cannot be read.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1756,7 +1908,16 @@ paths:
                       message: "spec.repetitions: 10 points x 500 repetitions = 5000 runs, more than this server's limit of 2000 runs per study (--max-study-runs)"
                       field: spec.repetitions
         '429':
-          description: As many studies as the server runs at once are running.
+          description: |
+            As many studies as the server runs at once are running, or as many
+            are kept and none has ended (`limit_reached`); a quota of the token
+            (`quota_exceeded`); or the rate limit (`rate_limited`, with
+            `Retry-After`).
+          headers:
+            Retry-After:
+              description: Seconds to wait (the rate limit only).
+              schema:
+                type: integer
           content:
             application/json:
               schema:
@@ -1783,6 +1944,8 @@ paths:
       summary: Show a study
       description: Its status and progress; once `done`, its findings and files; once `failed`, why.
       responses:
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1809,6 +1972,10 @@ paths:
         list and its folder `DATA_DIR/studies/{id}/` is removed from disk.
         The answer is the study's view as of the deletion.
       responses:
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1840,6 +2007,8 @@ paths:
         `application/json`. Any name the study did not list is 404 (names,
         never paths).
       responses:
+        '400':
+          $ref: '#/components/responses/BadPath'
         '401':
           $ref: '#/components/responses/Unauthorized'
         '403':
@@ -1994,7 +2163,7 @@ components:
           schema:
             $ref: '#/components/schemas/Error'
           example:
-            error: { code: forbidden_origin, message: 'origin http://evil.example may not change state here (--allow-origin)' }
+            error: { code: forbidden_origin, message: 'requests that change state or open the stream may not come from the origin "http://evil.example"; start the server with --allow-origin to allow it' }
     TooMany:
       description: 'A server limit, a quota of the token (`quota_exceeded`, `field` names it) or the rate limit (`rate_limited`, with `Retry-After`).'
       headers:
@@ -2029,18 +2198,33 @@ components:
             $ref: '#/components/schemas/Ack'
           example: { op: pause, step: 12400, status: paused }
     MalformedJson:
-      description: The body is not JSON (or could not be read).
+      description: |
+        The body is not JSON (`malformed_json`; `field` is the path of the
+        value where the syntax breaks, `body` at the top level) or could not
+        be read (`bad_body`), or, on a route with path parameters, a path
+        segment is not UTF-8 once percent-decoded (`bad_path`, `field` the
+        parameter).
       content:
         application/json:
           schema:
             $ref: '#/components/schemas/Error'
-          example:
-            error:
-              code: malformed_json
-              message: "body: the JSON ends too early (at line 1 column 9)"
-              field: body
+          examples:
+            top_level:
+              summary: Broken at the top level
+              value:
+                error:
+                  code: malformed_json
+                  message: "body: the JSON ends too early (at line 1 column 1)"
+                  field: body
+            nested:
+              summary: Broken inside a field
+              value:
+                error:
+                  code: malformed_json
+                  message: "spec.grid: is not valid JSON: trailing comma (at line 1 column 28)"
+                  field: spec.grid
     BadPath:
-      description: '`{i}` or `{j}` is not an integer of 0 or more.'
+      description: 'A path segment is not UTF-8 once percent-decoded (`field` names the parameter), or `{i}` or `{j}` is not an integer of 0 or more (`bad_path`).'
       content:
         application/json:
           schema:
@@ -2073,7 +2257,7 @@ components:
           schema:
             $ref: '#/components/schemas/Error'
           example:
-            error: { code: body_too_large, message: "request body too large: Failed to buffer the request body: length limit exceeded" }
+            error: { code: body_too_large, message: "the request body is larger than this server's limit of 1048576 bytes (--max-body-bytes)" }
     UnsupportedMediaType:
       description: 'The body was not sent as `Content-Type: application/json`.'
       content:
@@ -2106,7 +2290,12 @@ components:
                   message: "j: is required but missing (at line 1 column 8)"
                   field: j
     Busy:
-      description: The session has too many control operations waiting (64); try again shortly.
+      description: 'The session has too many control operations waiting (64; `busy`), try again shortly; or the rate limit (`rate_limited`, with `Retry-After`).'
+      headers:
+        Retry-After:
+          description: Seconds to wait (the rate limit only).
+          schema:
+            type: integer
       content:
         application/json:
           schema:
@@ -2129,6 +2318,12 @@ components:
       required: [error]
       additionalProperties: false
       properties:
+        replica:
+          type: string
+          description: '307 `elsewhere` only: the replica that holds the id.'
+        location:
+          type: string
+          description: '307 `elsewhere` only: the same path and query on that replica, as in `Location`.'
         error:
           type: object
           required: [code, message]
@@ -2143,19 +2338,28 @@ components:
                 - bad_path
                 - not_websocket
                 - bad_request
+                - unauthorized
                 - forbidden_host
                 - forbidden_origin
                 - not_found
                 - method_not_allowed
                 - session_ended
                 - not_ready
+                - no_checkpoint
+                - not_finished
+                - unreadable
                 - body_too_large
                 - unsupported_media_type
                 - invalid_body
                 - invalid_spec
                 - invalid_value
+                - too_large
+                - cannot_keep_up
                 - limit_reached
                 - busy
+                - quota_exceeded
+                - rate_limited
+                - bad_peer
                 - unavailable
                 - store_unavailable
                 - elsewhere
@@ -2172,7 +2376,9 @@ components:
                 objects, `[n]` for array elements (`spec.grid.nx`,
                 `spec.pins.points[2]`, `velocity[0]`), a path parameter's
                 name (`id`, `i`, `j`, `name`; `path` for a path off the
-                routes), or `body` for the body as a whole.
+                routes), a query parameter's name, or `body` for the body
+                as a whole. For `malformed_json` it is the path of the value
+                where the syntax breaks (`body` at the top level).
       example:
         error:
           code: invalid_spec
@@ -2262,6 +2468,28 @@ components:
           minimum: 1
           maximum: 16
           default: 1
+        strict_realtime:
+          type: boolean
+          description: A realtime session whose realtime estimate says it cannot keep up is refused (422 `cannot_keep_up`) instead of made with a warning.
+          default: false
+
+    RealtimeEstimate:
+      type: object
+      description: |
+        A realtime session's estimate, made when it is created, of whether
+        it keeps up: the steps a second it needs (`speed / dt`) against the
+        steps a second a copy of its cloth, built from the same spec on the
+        same threads, took on this server for about 25 ms just then. A
+        measure of this machine under its load of the moment.
+      required: [needed_steps_per_second, measured_steps_per_second, factor, keeps_up, threads, needed_particle_steps_per_second]
+      additionalProperties: false
+      properties:
+        needed_steps_per_second: { type: number, description: 'speed / dt' }
+        measured_steps_per_second: { type: number, description: the copy's steps a second of wall time }
+        factor: { type: number, description: 'measured / needed: 1 or more keeps up, with that margin' }
+        keeps_up: { type: boolean, description: factor is at least 1 }
+        threads: { type: integer, minimum: 1, maximum: 16 }
+        needed_particle_steps_per_second: { type: number, description: particles times needed_steps_per_second }
 
     ReplayRequest:
       type: object
@@ -3080,12 +3308,18 @@ components:
     SessionView:
       type: object
       description: 'A session as the API shows it: its settings, and its live state at the moment of the request.'
-      required: [id, mode, speed, fps, nx, ny, particles, clients, recording, stream, replica, url, stream_url, status, step, time, realtime_factor, steps_per_second, latest, reason, pinned]
+      required: [id, mode, speed, fps, nx, ny, particles, clients, recording, stream, replica, url, stream_url, warnings, status, step, time, realtime_factor, steps_per_second, latest, reason, pinned]
       properties:
         id:
           type: string
           description: The session's id.
           example: s1
+        realtime_estimate:
+          $ref: '#/components/schemas/RealtimeEstimate'
+        warnings:
+          type: array
+          description: What the client should know; a realtime session that its estimate says cannot keep up says so here (with the figures and what to change).
+          items: { type: string }
         replay_of:
           type: string
           description: The session this one replays.
@@ -3756,7 +3990,6 @@ components:
         created: { type: string, description: RFC 3339, UTC. }
         ended: { type: string, description: RFC 3339, UTC. }
         replica: { type: string, description: The replica that ran it; empty for a lone server. }
-        owner: { type: string, description: "With `--auth tokens`: the id of the token that made it (`t3`, `admin`), never the token; absent without auth." }
         observables:
           type: object
           additionalProperties: true

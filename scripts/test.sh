@@ -3,7 +3,8 @@
 #
 #   scripts/test.sh                    fmt, clippy, tests, the trajectory check,
 #                                      the Python client's tests and notebooks,
-#                                      promtool on a live server's /metrics,
+#                                      schemathesis on the REST API, promtool
+#                                      on a live server's /metrics,
 #                                      then the viewer's end-to-end test
 #   scripts/test.sh --trajectory-only  only the trajectory check
 #
@@ -95,6 +96,10 @@ target/debug/telar run "$tmp/mesh.json" --out "$tmp/mesh" --quiet --format usda,
 step "scripts/check_mesh_cache.py"
 "$py" scripts/check_mesh_cache.py "$tmp/mesh"
 (cd tests/e2e && npm ci --no-audit --no-fund)
+# The stream's contract, api/asyncapi.yaml, through the AsyncAPI parser
+# (the Python client's tests check the server's messages against it).
+step "AsyncAPI parser: api/asyncapi.yaml"
+node tests/e2e/validate_asyncapi.mjs
 step "gltf-validator cloth.glb"
 node tests/e2e/validate_glb.mjs "$tmp/mesh/cloth.glb" 331
 
@@ -111,6 +116,16 @@ if [[ $lint_and_test == 1 ]]; then
     # their own; the executed notebooks and their plots go to out/notebooks.
     step "notebooks: scripts/run_notebooks.py out/notebooks"
     TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python scripts/run_notebooks.py out/notebooks
+fi
+
+# (c3b) The REST API fuzzed against api/openapi.yaml by schemathesis
+# (scripts/api_fuzz.py; Python 3.11 or later), a server of its own in each
+# of its two modes (no auth, tokens), bounded to about 70 s: no 5xx, every
+# answer as documented.
+if [[ $lint_and_test == 1 ]]; then
+    step "schemathesis: scripts/api_fuzz.py --budget 70"
+    .venv-client/bin/pip install --quiet --disable-pip-version-check -r scripts/api_fuzz-requirements.txt
+    TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python scripts/api_fuzz.py --budget 70 --report-dir out/api-fuzz
 fi
 
 # (c4) A live server's /metrics after a short load, checked by Prometheus's

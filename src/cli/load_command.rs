@@ -146,6 +146,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
                     fps: a.fps,
                     record: false,
                     threads: 1,
+                    strict_realtime: false,
                 },
                 &crate::store::Principal::anyone(),
             )

@@ -92,13 +92,24 @@ pub fn parse_json_allowing<T: serde::de::DeserializeOwned>(
             return SpecError::one(join(&name), format!("is required but missing ({at})"));
         }
         if let Some(name) = named("unknown field `") {
-            let expected = what.split(", expected ").nth(1).unwrap_or("no other field");
-            // The path already ends at the unknown field.
-            let name = if path == "." || path.is_empty() { name } else { field.clone() };
-            return SpecError::one(
-                name,
-                format!("is not a field of this spec; expected {expected} ({at})"),
-            );
+            // The path most often ends at the unknown field already; inside
+            // an internally tagged enum (a control's `op`) it stops at the
+            // enum, and the field is added.
+            let last = path.rsplit(['.', ']']).next().unwrap_or_default();
+            let name = if path == "." || path.is_empty() {
+                name
+            } else if last == name {
+                field.clone()
+            } else {
+                join(&name)
+            };
+            let message = match what.split(", expected ").nth(1) {
+                Some(expected) => {
+                    format!("is not a field of this spec; expected {expected} ({at})")
+                }
+                None => format!("is not a field; this object takes no other fields ({at})"),
+            };
+            return SpecError::one(name, message);
         }
         let syntax = matches!(
             inner.classify(),

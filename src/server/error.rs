@@ -84,6 +84,12 @@ impl From<SessionError> for ApiError {
                 e.to_string(),
             )
             .with_field(*quota),
+            SessionError::CannotKeepUp(_) => ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "cannot_keep_up",
+                e.to_string(),
+            )
+            .with_field("strict_realtime"),
             SessionError::NoCheckpoint(_) => {
                 ApiError::new(StatusCode::CONFLICT, "no_checkpoint", e.to_string())
             }

@@ -148,6 +148,13 @@ pub struct SessionView {
     /// The session whose checkpoint this one was restored from, and its step.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub restore_of: Option<Value>,
+    /// A realtime session's estimate, made when it was created, of whether
+    /// it keeps up (absent for a batch session).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub realtime_estimate: Option<crate::session::RealtimeEstimate>,
+    /// What the client should know: a realtime session that cannot keep
+    /// up says so here.
+    pub warnings: Vec<String>,
     #[serde(flatten)]
     pub live: Live,
 }
@@ -184,6 +191,13 @@ fn view(state: &AppState, s: &Session) -> SessionView {
             .restore_of
             .as_ref()
             .map(|(id, step)| json!({ "id": id, "step": step })),
+        realtime_estimate: s.realtime_estimate.clone(),
+        warnings: s
+            .realtime_estimate
+            .as_ref()
+            .and_then(|e| e.warning())
+            .into_iter()
+            .collect(),
         live: s.live(),
     }
 }
@@ -331,21 +345,21 @@ async fn pause(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Ack>, ApiError> {
-    control(&state, &id, Control::Pause).await
+    control(&state, &id, Control::Pause {}).await
 }
 
 async fn resume(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Ack>, ApiError> {
-    control(&state, &id, Control::Resume).await
+    control(&state, &id, Control::Resume {}).await
 }
 
 async fn reset(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Ack>, ApiError> {
-    control(&state, &id, Control::Reset).await
+    control(&state, &id, Control::Reset {}).await
 }
 
 async fn wind(

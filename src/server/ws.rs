@@ -19,7 +19,7 @@ use tokio::sync::watch;
 use super::json_body::parse_body;
 use super::{ApiError, AppState, ws_close};
 use crate::io::frame_codec;
-use crate::session::{Control, Frame, Session};
+use crate::session::{Control, Event, Frame, Session};
 
 /// Version of the stream protocol (hello, messages, binary frame).
 pub const PROTOCOL: u32 = 1;
@@ -334,7 +334,14 @@ async fn run(
     }
     // The current frame, if any, right away.
     frames.mark_changed();
-    let mut last_sent = Instant::now() - Duration::from_secs(1);
+    // When the next frame is due under `max_fps`: a frame may come up to
+    // half an interval early (frames arrive with some jitter around the
+    // session's own rate); each one sent moves it an interval on, from
+    // when it was due or from now if later, so the long-run rate never
+    // passes `max_fps` and an idle spell earns no burst.
+    let mut due = Instant::now();
+    // The last status event sent, so the final one is not sent twice.
+    let mut last_status: Option<Value> = None;
     let period = limits.ws_ping_interval;
     let mut ping = tokio::time::interval_at(tokio::time::Instant::now() + period, period);
     ping.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -346,10 +353,14 @@ async fn run(
         let sent = tokio::select! {
             changed = frames.changed() => {
                 if changed.is_err() {
-                    // The worker ended and is gone.
+                    // The worker ended and is gone: its last status, in the
+                    // event's own shape, unless that event was just sent.
                     let live = session.live();
-                    let status = json!({"type": "status", "status": live.status, "step": live.step, "reason": live.reason});
-                    if let Err(stop) = out.send(text(&status)).await {
+                    let status = Event::Status { status: live.status, step: live.step, reason: live.reason };
+                    let status = serde_json::to_value(&status).unwrap_or(Value::Null);
+                    if last_status.as_ref().map(|s| &s["status"]) != Some(&status["status"])
+                        && let Err(stop) = out.send(text(&status)).await
+                    {
                         return stop;
                     }
                     return Stop::Close(ws_close::frame(ws_close::NORMAL, "session ended"));
@@ -359,10 +370,11 @@ async fn run(
                     counters.frames_dropped.inc_by(frame.seq - prev - 1);
                 }
                 *last_seq = Some(frame.seq);
-                if frame.seq % sub.every != 0 || last_sent.elapsed() < sub.min_interval {
+                let now = Instant::now();
+                if frame.seq % sub.every != 0 || now + sub.min_interval / 2 < due {
                     continue;
                 }
-                last_sent = Instant::now();
+                due = due.max(now) + sub.min_interval;
                 let sent = send_frame(out, &frame, &sub).await;
                 if sent.is_ok() {
                     counters.frames_sent.inc();
@@ -375,6 +387,9 @@ async fn run(
                     Err(RecvError::Lagged(n)) => json!({"type": "error", "code": "lagged", "message": format!("skipped {n} events")}),
                     Err(RecvError::Closed) => continue,
                 };
+                if msg["type"] == "status" {
+                    last_status = Some(msg.clone());
+                }
                 out.send(text(&msg)).await
             }
             incoming = rx.next() => {

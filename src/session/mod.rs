@@ -10,6 +10,7 @@
 pub mod checkpoints;
 pub mod counters;
 mod frame;
+pub mod realtime_estimate;
 pub mod recovery;
 pub mod retention;
 pub mod run_log;
@@ -34,6 +35,7 @@ use crate::cloth::{ClothSpec, Observables, Params, Simulation, SpecError};
 use crate::store::{Principal, RunKind, RunQuery, RunRecord, Store};
 
 pub use counters::Counters;
+pub use realtime_estimate::RealtimeEstimate;
 
 /// `who`'s `max_stored_bytes` quota against what its runs on `replica`
 /// keep under `data_dir`.
@@ -202,6 +204,11 @@ pub struct CreateRequest {
     /// Worker threads for stepping (large grids). Default 1.
     #[serde(default = "one_thread")]
     pub threads: usize,
+    /// A realtime session that cannot keep up (its realtime estimate) is
+    /// refused (422 `cannot_keep_up`) instead of made with a warning.
+    /// Default false.
+    #[serde(default)]
+    pub strict_realtime: bool,
 }
 
 /// The body of `POST /api/v1/sessions` that replays a session.
@@ -311,9 +318,12 @@ pub struct DragTo {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "op", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Control {
-    Pause,
-    Resume,
-    Reset,
+    // Empty struct variants, not unit ones: serde's `deny_unknown_fields`
+    // does not reach a unit variant of an internally tagged enum, and
+    // `{"op": "pause", "extra": 1}` must be refused like any other.
+    Pause {},
+    Resume {},
+    Reset {},
     Wind(WindChange),
     Pin(GridPoint),
     Unpin(GridPoint),
@@ -325,9 +335,9 @@ impl Control {
     /// The operation's name.
     pub fn name(&self) -> &'static str {
         match self {
-            Control::Pause => "pause",
-            Control::Resume => "resume",
-            Control::Reset => "reset",
+            Control::Pause {} => "pause",
+            Control::Resume {} => "resume",
+            Control::Reset {} => "reset",
             Control::Wind(_) => "wind",
             Control::Pin(_) => "pin",
             Control::Unpin(_) => "unpin",
@@ -371,6 +381,10 @@ pub enum SessionError {
     /// A restore found nothing to restore.
     #[error("{0}")]
     NoCheckpoint(String),
+    /// A realtime session that cannot keep up, asked with
+    /// `strict_realtime`.
+    #[error("strict_realtime: {0}")]
+    CannotKeepUp(String),
     /// One of the token's quotas (named) would be passed.
     #[error("{message}")]
     Quota {
@@ -396,6 +410,7 @@ fn again(
         fps: fps.unwrap_or(o.fps),
         record: false,
         threads: threads.unwrap_or(o.threads),
+        strict_realtime: false,
     }
 }
 
@@ -449,6 +464,8 @@ pub struct Live {
 #[derive(Debug)]
 pub struct Session {
     pub id: String,
+    /// A realtime session's estimate, made when it was created.
+    pub realtime_estimate: Option<RealtimeEstimate>,
     pub spec: ClothSpec,
     pub mode: Mode,
     pub speed: f64,
@@ -866,6 +883,16 @@ impl Registry {
                 ),
             ));
         }
+        // Measured before the session exists: its copy steps alone.
+        let estimate = (req.mode == Mode::Realtime)
+            .then(|| realtime_estimate::estimate(&params, req.threads, req.speed))
+            .flatten();
+        if let Some(e) = &estimate
+            && req.strict_realtime
+            && let Some(warning) = e.warning()
+        {
+            return Err(SessionError::CannotKeepUp(warning));
+        }
         let from_state = how.start.is_some() || how.script.catch_up.is_some();
         let sim = match how.start.take() {
             None => Simulation::new(params, req.threads),
@@ -965,6 +992,7 @@ impl Registry {
             checkpoints: self.limits.checkpoints,
             owner: who.owner.clone(),
             step_seconds: self.counters.step_seconds.clone(),
+            realtime_estimate: estimate,
         });
         lock(&self.sessions).insert(id, Arc::clone(&session));
         self.counters.sessions_created.inc();

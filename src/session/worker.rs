@@ -58,6 +58,8 @@ pub(super) struct Start {
     pub owner: String,
     /// Where the wall time of its steps is observed (`/metrics`).
     pub step_seconds: prometheus::Histogram,
+    /// A realtime session's estimate of whether it keeps up.
+    pub realtime_estimate: Option<super::RealtimeEstimate>,
 }
 
 pub(super) fn start(start: Start) -> Arc<Session> {
@@ -73,6 +75,7 @@ pub(super) fn start(start: Start) -> Arc<Session> {
         checkpoints,
         owner,
         step_seconds,
+        realtime_estimate,
     } = start;
     let params = sim.params().clone();
     let recording = req.record.then(|| folder.clone());
@@ -101,6 +104,7 @@ pub(super) fn start(start: Start) -> Arc<Session> {
     let stop = Arc::new(AtomicBool::new(false));
     let session = Arc::new(Session {
         id: id.clone(),
+        realtime_estimate,
         spec: req.spec.clone(),
         mode: req.mode,
         speed: req.speed,
@@ -307,7 +311,10 @@ impl Worker {
                 Mode::Batch => {
                     let every = self.params.record_every.max(1);
                     let next = (self.sim.step_index() / every + 1) * every;
-                    next.min(self.params.steps) - self.sim.step_index()
+                    // A fork or a restore may start past the last step: nothing
+                    // is left to take, and the session finishes at once.
+                    next.min(self.params.steps)
+                        .saturating_sub(self.sim.step_index())
                 }
             };
             match self.step_in_slices(steps) {
@@ -697,7 +704,7 @@ impl Worker {
     /// that a replay (which applies them from the log) cuts it alike.
     fn drain_commands(&mut self) {
         while let Ok(c) = self.commands.try_recv() {
-            let pause = c.control == Control::Pause;
+            let pause = c.control == Control::Pause {};
             self.apply(c);
             if pause {
                 return;
@@ -716,7 +723,7 @@ impl Worker {
             let Some(e) = self.script.controls.pop_front() else {
                 break;
             };
-            let pause = e.control == Control::Pause;
+            let pause = e.control == Control::Pause {};
             if let Err(err) = self.apply_logged(e.control) {
                 tracing::warn!("a replayed control was refused: {err}");
             }
@@ -774,17 +781,17 @@ impl Worker {
 
     fn apply_control(&mut self, control: Control) -> Result<(), SessionError> {
         match control {
-            Control::Pause => {
+            Control::Pause {} => {
                 if self.status == Status::Running {
                     self.set_status(Status::Paused, None);
                 }
             }
-            Control::Resume => {
+            Control::Resume {} => {
                 if self.status == Status::Paused {
                     self.set_status(Status::Running, None);
                 }
             }
-            Control::Reset => {
+            Control::Reset {} => {
                 self.resets += 1;
                 self.sim = Simulation::new(self.params.clone(), self.threads);
                 self.rest = RestDetector::new(self.params.rest, self.params.particles());

@@ -417,14 +417,23 @@ pub fn plan(spec: StudySpec) -> Result<Plan, SpecError> {
     if !errors.is_empty() {
         return Err(fail(errors));
     }
-    let count: usize = axes.iter().map(|(_, v)| v.len()).product();
+    // Saturating: axes of many values each must not wrap round to a small
+    // count (or overflow) before the limit is checked.
+    let count: usize = axes
+        .iter()
+        .fold(1usize, |n, (_, v)| n.saturating_mul(v.len()));
     if count > MAX_POINTS {
+        let count = if count == usize::MAX {
+            "more than 2^64".to_string()
+        } else {
+            count.to_string()
+        };
         return Err(fail(vec![err(
             "vary",
             format!("makes {count} points; at most {MAX_POINTS}"),
         )]));
     }
-    if count * spec.repetitions as usize > MAX_RUNS {
+    if count.saturating_mul(spec.repetitions as usize) > MAX_RUNS {
         return Err(fail(vec![err(
             "repetitions",
             format!(
@@ -640,6 +649,36 @@ mod tests {
         }
         let e = parse(r#"{"version": 1, "name": "t", "bogus": 1}"#).expect_err("an error");
         assert!(!e.errors.is_empty());
+    }
+
+    #[test]
+    fn a_sweep_too_large_to_count_is_refused_not_wrapped() {
+        // Eight axes of 256 values: 2^64 points, which a wrapping product
+        // would count as 0.
+        let axes: Vec<String> = [
+            "damping",
+            "particle_mass",
+            "springs.stiffness",
+            "springs.damper",
+            "grid.spacing",
+            "run.duration",
+            "wind.viscosity",
+            "wind.velocity.x",
+        ]
+        .iter()
+        .map(|p| {
+            format!(r#"{{"parameter": "{p}", "range": {{"from": 0.1, "to": 1.0, "count": 256}}}}"#)
+        })
+        .collect();
+        let e = parse(&study(&format!(r#", "vary": [{}]"#, axes.join(", "))))
+            .and_then(plan)
+            .expect_err("an error");
+        assert!(
+            e.errors
+                .iter()
+                .any(|fe| fe.field == "vary" && fe.message.contains("at most")),
+            "{e:?}"
+        );
     }
 
     #[test]

@@ -974,6 +974,14 @@ async fn bad_requests_get_clear_errors_and_never_a_server_error() {
                 None,
             ),
             (
+                "ws: pause with an unknown field",
+                text(r#"{"type": "control", "id": 2, "control": {"op": "pause", "extra": 1}}"#),
+                want(422, "invalid_body")
+                    .field("control.extra")
+                    .mentions(&["extra"]),
+                None,
+            ),
+            (
                 "ws: subscribe every=0",
                 text(r#"{"type": "subscribe", "every": 0}"#),
                 want(422, "invalid_value").field("every"),

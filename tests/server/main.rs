@@ -18,6 +18,7 @@ mod kill;
 mod meshes;
 mod metrics;
 mod openapi;
+mod realtime_estimate;
 mod replay;
 mod replicas;
 mod runs;

@@ -493,3 +493,69 @@ async fn a_batch_session_that_stops_at_rest_finishes_early_without_recording() {
         "stopped at rest at t = {t} s, before the 50 s duration"
     );
 }
+
+/// Binary frames `ws` receives in `secs` of wall time.
+async fn count_frames(mut ws: Ws, secs: f64) -> u32 {
+    let end = tokio::time::Instant::now() + Duration::from_secs_f64(secs);
+    let mut n = 0;
+    while let Ok(Some(Ok(m))) = tokio::time::timeout_at(end, ws.next()).await {
+        if matches!(m, Message::Binary(_)) {
+            n += 1;
+        }
+    }
+    n
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn max_fps_at_the_sessions_own_rate_drops_nothing_and_below_it_caps() {
+    let _serial = common::SERIAL.lock().await;
+    let server = start().await;
+    let base = format!("http://{}", server.addr);
+    let client = reqwest::Client::new();
+    let s = create(
+        &client,
+        &base,
+        json!({ "spec": spec(8), "mode": "realtime", "speed": 0.5, "fps": 30 }),
+    )
+    .await;
+    let id = s["id"].as_str().expect("id").to_string();
+    let mut clients = Vec::new();
+    for max_fps in [None, Some(30.0), Some(10.0)] {
+        let mut ws = connect(server.addr, &id).await;
+        if let Some(f) = max_fps {
+            let sub = json!({ "type": "subscribe", "max_fps": f }).to_string();
+            ws.send(Message::Text(sub.into())).await.expect("send");
+            next_matching(&mut ws, Duration::from_secs(10), |m| {
+                is_type(m, "subscribed")
+            })
+            .await;
+        }
+        clients.push(ws);
+    }
+    let secs = 3.0;
+    let counts: Vec<u32> =
+        futures_util::future::join_all(clients.into_iter().map(|ws| count_frames(ws, secs))).await;
+    let (all, at_30, at_10) = (counts[0], counts[1], counts[2]);
+    // The session's 30 frames a second, less what load here costs it.
+    assert!(all as f64 >= 0.6 * 30.0 * secs, "{all} frames in {secs} s");
+    // A cap at the session's own rate lets (almost) every frame through:
+    // frames a little early for it are not dropped.
+    assert!(
+        at_30 as f64 >= 0.9 * all as f64,
+        "max_fps 30 got {at_30} of the session's {all} frames"
+    );
+    // A cap below it holds: at most one frame per interval (and the one
+    // half an interval early the start allows), and not far fewer.
+    assert!(
+        at_10 as f64 <= 10.0 * secs + 1.5,
+        "max_fps 10 got {at_10} frames in {secs} s"
+    );
+    assert!(
+        at_10 as f64 >= 0.8 * (10.0 * secs).min(all as f64 / 3.0),
+        "max_fps 10 got {at_10} frames in {secs} s (the session sent {all})"
+    );
+    let _ = client
+        .delete(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await;
+}

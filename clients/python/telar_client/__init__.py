@@ -27,6 +27,7 @@ from .errors import (
     NotFoundError,
     ProtocolError,
     RateLimitError,
+    RealtimeWarning,
     ServerError,
     ServiceUnavailableError,
     StreamClosedError,

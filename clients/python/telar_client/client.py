@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import ssl
+import warnings
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
@@ -13,7 +14,7 @@ from urllib.parse import urljoin, urlsplit, urlunsplit
 import httpx
 
 from ._util import destination, drop_none, load_json, segment
-from .errors import TelarConnectionError, TelarTimeoutError, error_from_status
+from .errors import RealtimeWarning, TelarConnectionError, TelarTimeoutError, error_from_status
 from .runs import Run, RunPage
 from .session import Session
 from .study import Study
@@ -207,14 +208,30 @@ class Client:
         fps: float | None = None,
         record: bool | None = None,
         threads: int | None = None,
+        strict_realtime: bool | None = None,
     ) -> Session:
         """Create a session from a cloth spec (a mapping, or a path to a JSON file).
 
         ``mode`` is ``realtime`` (the server's default) or ``batch``; options
-        left ``None`` take the server's defaults.
+        left ``None`` take the server's defaults. A realtime session the
+        server measures as unable to keep up issues a :class:`RealtimeWarning`
+        (its figures in :attr:`Session.realtime_estimate`), or with
+        ``strict_realtime=True`` is refused with a :class:`ValidationError`
+        (code ``cannot_keep_up``).
         """
-        body = drop_none(spec=load_json(spec), mode=mode, speed=speed, fps=fps, record=record, threads=threads)
-        return Session(self, self.request_json("POST", "/api/v1/sessions", json=body))
+        body = drop_none(
+            spec=load_json(spec),
+            mode=mode,
+            speed=speed,
+            fps=fps,
+            record=record,
+            threads=threads,
+            strict_realtime=strict_realtime,
+        )
+        session = Session(self, self.request_json("POST", "/api/v1/sessions", json=body))
+        for text in session.warnings:
+            warnings.warn(RealtimeWarning(f"session {session.id}: {text}"), stacklevel=2)
+        return session
 
     def replay(self, session_id: str, *, mode: str | None = None, threads: int | None = None) -> Session:
         """Run session ``session_id`` again from its log (``{"replay": id}``), as a new session."""

@@ -29,6 +29,7 @@ __all__ = [
     "ServiceUnavailableError",
     "ServerError",
     "StreamError",
+    "RealtimeWarning",
     "ControlError",
     "SubscribeError",
     "FrameFormatError",
@@ -270,3 +271,14 @@ class StudyFailedError(TelarError):
         self.error = error
         tail = f": {error}" if error else ""
         super().__init__(f"study {study_id} ended {status}{tail}")
+
+
+class RealtimeWarning(UserWarning):
+    """A realtime session the server expects not to keep up with its speed.
+
+    Issued (with :func:`warnings.warn`) by :meth:`Client.create_session` for
+    each of the server's ``warnings``; the figures are in the session's
+    :attr:`Session.realtime_estimate`. Pass ``strict_realtime=True`` to have
+    such a session refused instead (a :class:`ValidationError` with code
+    ``cannot_keep_up``).
+    """

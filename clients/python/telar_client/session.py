@@ -101,6 +101,23 @@ class Session:
         return int(self.view["particles"])
 
     @property
+    def realtime_estimate(self) -> dict[str, Any] | None:
+        """A realtime session's estimate at creation of whether it keeps up, or ``None``.
+
+        Keys: ``needed_steps_per_second`` (speed / dt),
+        ``measured_steps_per_second`` (a copy of the cloth stepped on the
+        server), ``factor`` (measured / needed), ``keeps_up``, ``threads``,
+        ``needed_particle_steps_per_second``.
+        """
+        estimate = self.view.get("realtime_estimate")
+        return dict(estimate) if estimate is not None else None
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the server warned of when it made or last showed the session (cached)."""
+        return [str(w) for w in self.view.get("warnings", [])]
+
+    @property
     def pinned(self) -> list[int]:
         """Flat indices ``j * nx + i`` of the pinned particles (cached)."""
         return list(self.view.get("pinned", []))

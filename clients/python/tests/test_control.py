@@ -52,6 +52,8 @@ def test_pin_holds_a_particle_and_unpin_frees_it(make_session: Callable[..., Ses
     ack = session.pin(i, j)
     assert ack.op == "pin"
     assert index in session.info()["pinned"]
+    # A frame published after the pin: the particle is held from there on.
+    wait_until(lambda: session.frame().step > ack.step)
     held = session.frame().positions[index].copy()  # type: ignore[index]
     time.sleep(0.25)
     assert session.frame().positions[index].tolist() == held.tolist()  # type: ignore[index]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from helpers import small_spec, wait_until
 
-from telar_client import Client, Frame, NotFoundError, Session
+from telar_client import Client, Frame, NotFoundError, RealtimeWarning, Session, ValidationError
 
 
 def test_create_show_list_delete(client: Client, make_session: Callable[..., Session]) -> None:
@@ -104,3 +104,23 @@ def test_restore_from_the_checkpoint_written_at_delete(client: Client, make_sess
     assert restored.view["restore_of"]["id"] == original.id
     assert restored.step == restored.view["restore_of"]["step"] > 500
     wait_until(lambda: restored.info()["step"] > restored.view["restore_of"]["step"])
+
+
+def test_a_realtime_session_that_cannot_keep_up_warns_or_is_refused(
+    client: Client, make_session: Callable[..., Session]
+) -> None:
+    easy = make_session(small_spec(), fps=30)
+    estimate = easy.realtime_estimate
+    assert estimate is not None and estimate["keeps_up"] and estimate["needed_steps_per_second"] == 1e4
+    assert easy.warnings == []
+    # 48 x 48 particles at dt = 1 us: a million steps a second of wall time.
+    hard = small_spec(48, 48, integrator={"method": "beeman", "dt": 1e-6})
+    with pytest.warns(RealtimeWarning, match="needs 1.000e6 steps a second"):
+        slow = client.create_session(hard, fps=30)
+    make_session.track(slow)  # type: ignore[attr-defined]
+    assert slow.realtime_estimate is not None and not slow.realtime_estimate["keeps_up"]
+    with pytest.raises(ValidationError) as err:
+        client.create_session(hard, fps=30, strict_realtime=True)
+    assert err.value.code == "cannot_keep_up" and err.value.field == "strict_realtime"
+    batch = make_session(small_spec(), mode="batch")
+    assert batch.realtime_estimate is None

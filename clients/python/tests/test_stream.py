@@ -102,8 +102,18 @@ def test_every_and_observables_only(make_session: Callable[..., Session]) -> Non
     with session.open_stream(every=3, fields=["observables"]) as stream:
         assert stream.stream.subscription.every == 3
         assert stream.stream.subscription.fields == ("observables",)
-        frames = [stream.next_frame(timeout=5) for _ in range(12)]
-    later = [f for f in frames[2:] if f is not None]
+        # Frames published before the server applied the subscription come
+        # as they were (with positions); once one comes without, all do.
+        later: list[Frame] = []
+        for _ in range(200):
+            frame = stream.next_frame(timeout=5)
+            assert frame is not None
+            if frame.positions is None:
+                later.append(frame)
+                if len(later) == 10:
+                    break
+            else:
+                assert not later, "a frame with positions after the subscription took effect"
     assert len(later) == 10
     for frame in later:
         assert frame.positions is None and frame.strain_energy is None

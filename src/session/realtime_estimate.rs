@@ -1,0 +1,82 @@
+//! Whether a realtime session can keep up, said when it is created: the
+//! steps a second it needs (its speed over its time step) against the
+//! steps a second this server steps its cloth now, measured by stepping a
+//! copy of it (built from the same spec, on the same number of threads)
+//! for a few milliseconds. The measure is of this machine under its load
+//! of the moment, not a constant; a busy server measures less.
+
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::cloth::{Params, Simulation};
+
+/// How long the copy is stepped, after one step to warm it (at least one
+/// step is timed, however long it takes).
+pub const PROBE: Duration = Duration::from_millis(25);
+
+/// At most this many steps are timed (a tiny cloth steps in microseconds).
+const PROBE_STEPS: u64 = 20_000;
+
+/// What the estimate found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RealtimeEstimate {
+    /// Steps a second of wall time the session needs: speed / dt.
+    pub needed_steps_per_second: f64,
+    /// Steps a second its copy took when measured.
+    pub measured_steps_per_second: f64,
+    /// measured / needed: 1 or more keeps up, with that margin.
+    pub factor: f64,
+    /// Whether `factor` is at least 1.
+    pub keeps_up: bool,
+    /// The threads it steps on.
+    pub threads: usize,
+    /// Particle-steps a second the session needs (particles x steps).
+    pub needed_particle_steps_per_second: f64,
+}
+
+impl RealtimeEstimate {
+    /// The warning for a session that cannot keep up, if it cannot.
+    pub fn warning(&self) -> Option<String> {
+        (!self.keeps_up).then(|| {
+            format!(
+                "this session needs {:.3e} steps a second (speed / dt) and this server stepped \
+                 its cloth at {:.3e} a second on {} thread(s) when it was created: it will run \
+                 at about {:.2} of the speed asked; lower speed, raise dt, use fewer particles \
+                 or more threads",
+                self.needed_steps_per_second,
+                self.measured_steps_per_second,
+                self.threads,
+                self.factor
+            )
+        })
+    }
+}
+
+/// Measure a copy of the cloth `params` describes, stepped on `threads`,
+/// against `speed` simulated seconds a wall second. None when the copy
+/// cannot step (it diverges at once: the session itself will say so).
+pub fn estimate(params: &Params, threads: usize, speed: f64) -> Option<RealtimeEstimate> {
+    let needed = speed / params.dt;
+    let mut copy = Simulation::new(params.clone(), threads);
+    copy.advance(1).ok()?;
+    let start = Instant::now();
+    let mut steps = 0u64;
+    // Doubling slices, so the clock is read a few dozen times at most.
+    while steps < PROBE_STEPS && (steps == 0 || start.elapsed() < PROBE) {
+        let n = steps.max(1).min(PROBE_STEPS - steps);
+        copy.advance(n).ok()?;
+        steps += n;
+    }
+    let wall = start.elapsed().as_secs_f64().max(1e-9);
+    let measured = steps as f64 / wall;
+    let factor = measured / needed;
+    Some(RealtimeEstimate {
+        needed_steps_per_second: needed,
+        measured_steps_per_second: measured,
+        factor,
+        keeps_up: factor >= 1.0,
+        threads,
+        needed_particle_steps_per_second: needed * params.particles() as f64,
+    })
+}
