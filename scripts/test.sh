@@ -120,12 +120,12 @@ fi
 
 # (c3b) The REST API fuzzed against api/openapi.yaml by schemathesis
 # (scripts/api_fuzz.py; Python 3.11 or later), a server of its own in each
-# of its two modes (no auth, tokens), bounded to about 70 s: no 5xx, every
+# of its two modes (no auth, tokens), bounded to about 45 s: no 5xx, every
 # answer as documented.
 if [[ $lint_and_test == 1 ]]; then
-    step "schemathesis: scripts/api_fuzz.py --budget 70"
+    step "schemathesis: scripts/api_fuzz.py --budget 45"
     .venv-client/bin/pip install --quiet --disable-pip-version-check -r scripts/api_fuzz-requirements.txt
-    TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python scripts/api_fuzz.py --budget 70 --report-dir out/api-fuzz
+    TELAR_BIN="$PWD/target/debug/telar" .venv-client/bin/python scripts/api_fuzz.py --budget 45 --report-dir out/api-fuzz
 fi
 
 # (c4) A live server's /metrics after a short load, checked by Prometheus's

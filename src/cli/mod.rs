@@ -12,6 +12,7 @@ mod replay_command;
 mod run_command;
 mod serve_command;
 mod study_command;
+mod study_slices_command;
 mod token_command;
 
 use std::path::PathBuf;

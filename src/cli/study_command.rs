@@ -13,16 +13,32 @@ use crate::study::{self, BUILTINS, Progress, Scale, Source};
 
 /// Arguments of `telar study`.
 #[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct StudyArgs {
+    /// A study in slices for separate processes: plan, run-slice, aggregate.
+    #[command(subcommand)]
+    pub sliced: Option<super::study_slices_command::Sliced>,
     /// A built-in study (separation-vs-k, damping-vs-kinetic-energy,
     /// forces-over-time, rest-time-vs-support) or a study spec (JSON file).
-    pub study: String,
+    #[arg(required = true)]
+    pub study: Option<String>,
     /// Folder that receives the study's own folder.
     #[arg(long, default_value = "studies")]
     pub out: PathBuf,
     /// Worker threads, one run each (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    #[command(flatten)]
+    pub tuning: Tuning,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// How a study's runs are changed from its own, for `telar study` and
+/// `telar study plan`.
+#[derive(Debug, clap::Args)]
+pub struct Tuning {
     /// A built-in study's shortened version (fewer and shorter runs).
     #[arg(long)]
     pub quick: bool,
@@ -37,9 +53,6 @@ pub struct StudyArgs {
     /// implicit_euler or bdf2, with a --dt they allow such as 1e-2).
     #[arg(long)]
     pub method: Option<String>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
 }
 
 /// The study named or read from a file.
@@ -69,22 +82,16 @@ pub fn source(name: &str, quick: bool) -> Result<Source, String> {
         })
 }
 
-pub fn study(args: StudyArgs) -> ExitCode {
-    let source = match source(&args.study, args.quick) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_SPEC);
-        }
-    };
-    let method = match args.method.as_deref().map(Method::from_name).transpose() {
-        Ok(m) => m,
-        Err(e) => {
-            eprintln!("error: --method: {e}");
-            return ExitCode::from(EXIT_BAD_SPEC);
-        }
-    };
-    let source = match (source, args.dt, method) {
+/// The study named or read from a file, with `--dt` and `--method` put
+/// into its spec.
+pub fn tuned_source(name: &str, t: &Tuning) -> Result<Source, String> {
+    let (dt, method) = (t.dt, t.method.as_deref());
+    let source = source(name, t.quick)?;
+    let method = method
+        .map(Method::from_name)
+        .transpose()
+        .map_err(|e| format!("--method: {e}"))?;
+    Ok(match (source, dt, method) {
         (s, None, None) => s,
         (s, dt, method) => {
             let mut spec = match s {
@@ -97,16 +104,42 @@ pub fn study(args: StudyArgs) -> ExitCode {
             if let Some(m) = method {
                 spec.base.integrator.method = m;
             }
-            match study::builtin(&args.study) {
+            match study::builtin(name) {
                 Some(b) => Source::Tuned(b, spec),
                 None => Source::Spec(spec),
             }
+        }
+    })
+}
+
+/// The command line that names a study, as the report quotes it.
+pub fn quoted(what: &str, study: &str, t: &Tuning) -> String {
+    format!(
+        "telar {what} {study}{}{}{}",
+        if t.quick { " --quick" } else { "" },
+        t.dt.map_or(String::new(), |dt| format!(" --dt {dt}")),
+        t.method
+            .as_deref()
+            .map_or(String::new(), |m| format!(" --method {m}"))
+    )
+}
+
+pub fn study(args: StudyArgs) -> ExitCode {
+    if let Some(sliced) = args.sliced {
+        return super::study_slices_command::run(sliced);
+    }
+    let name = args.study.unwrap_or_default();
+    let source = match tuned_source(&name, &args.tuning) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_SPEC);
         }
     };
     let plan = match source.plan() {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("error: invalid study {}:", args.study);
+            eprintln!("error: invalid study {name}:");
             for fe in &e.errors {
                 eprintln!("  {fe}");
             }
@@ -115,16 +148,7 @@ pub fn study(args: StudyArgs) -> ExitCode {
     };
     let threads = args.threads.unwrap_or_else(super::default_threads).max(1);
     let dir = args.out.join(&plan.spec.name);
-    let command = format!(
-        "telar study {}{}{}",
-        args.study,
-        if args.quick { " --quick" } else { "" },
-        args.dt.map_or(String::new(), |dt| format!(" --dt {dt}"))
-            + &args
-                .method
-                .as_deref()
-                .map_or(String::new(), |m| format!(" --method {m}"))
-    );
+    let command = quoted("study", &name, &args.tuning);
     let progress = Progress::default();
     let show = !args.quiet && std::io::stderr().is_terminal();
     let bar = if show {

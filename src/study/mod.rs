@@ -9,6 +9,8 @@
 //! - [`aggregate`]: mean and spread over repetitions.
 //! - [`builtin`]: the report's four studies with their findings checked.
 //! - [`output`]: CSV, SVG/PNG ([`plot`]), `report.md`, `summary.json`.
+//! - [`slices`]: a study as a plan on disk, run in slices by separate
+//!   processes (a Kubernetes Indexed Job's pods), then aggregated.
 
 pub mod aggregate;
 pub mod builtin;
@@ -16,6 +18,7 @@ pub mod output;
 pub mod plot;
 pub mod runner;
 pub mod runs_file;
+pub mod slices;
 pub mod study_spec;
 
 use std::path::Path;

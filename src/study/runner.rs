@@ -271,6 +271,68 @@ pub fn settled(t: &[f64], y: &[f64], y0: f64) -> Option<f64> {
     (end - at >= SETTLE_MARGIN * end).then_some(at)
 }
 
+/// Every run of a plan, numbered: (point, repetition), points in order and
+/// repetitions within each; and for each, the earlier run it repeats
+/// exactly, whose results it takes (same pins, and nothing else drawn from
+/// the seed), if any.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Jobs {
+    pub list: Vec<(usize, u32)>,
+    pub repeats: Vec<Option<usize>>,
+}
+
+impl Jobs {
+    /// The plan's runs and their repeats.
+    pub fn of(plan: &Plan) -> Self {
+        let reps = plan.spec.repetitions;
+        let list: Vec<(usize, u32)> = (0..plan.points.len())
+            .flat_map(|p| (0..reps).map(move |r| (p, r)))
+            .collect();
+        let mut first: HashMap<(usize, Vec<u32>), usize> = HashMap::new();
+        let repeats = list
+            .iter()
+            .enumerate()
+            .map(|(k, &(p, r))| {
+                let point = &plan.points[p];
+                if !seed_only_picks_pins(plan, point) {
+                    return None;
+                }
+                let (_, _, pins) = seed_and_pins(plan, point, r);
+                let j = *first.entry((p, pins)).or_insert(k);
+                (j != k).then_some(j)
+            })
+            .collect();
+        Self { list, repeats }
+    }
+
+    /// Run `k`'s result, made from `source`, the result of the run it
+    /// repeats: the same but for its repetition and seed, and no wall time.
+    pub fn copy_of(&self, plan: &Plan, source: &RunResult, k: usize) -> RunResult {
+        let (p, rep) = self.list[k];
+        let mut copy = source.clone();
+        copy.repetition = rep;
+        copy.seed = run_seed(plan.spec.seed, p, rep);
+        copy.same_as = Some(source.repetition);
+        copy.wall_time = 0.0;
+        copy
+    }
+}
+
+/// The steps of one run of each point at full length.
+pub fn point_steps(plan: &Plan) -> Vec<u64> {
+    plan.points
+        .iter()
+        .map(|pt| {
+            Params::from_spec(&with_pins(
+                &pt.spec,
+                pt.random_pins,
+                &(0..pt.random_pins.map_or(0, |r| r.count)).collect::<Vec<_>>(),
+            ))
+            .map_or(0, |p| p.steps)
+        })
+        .collect()
+}
+
 /// Run every run of the plan on `threads` workers; results in plan order
 /// (point-major, then repetition). `on_done` is called after each run.
 /// Runs in `earlier` (of an interrupted study of the same plan) are taken
@@ -287,38 +349,9 @@ pub fn run_all(
     earlier: &[RunResult],
     on_done: &(dyn Fn(&RunResult) + Sync),
 ) -> Vec<RunResult> {
-    let reps = plan.spec.repetitions;
-    let jobs: Vec<(usize, u32)> = (0..plan.points.len())
-        .flat_map(|p| (0..reps).map(move |r| (p, r)))
-        .collect();
-    // Steps of one run of each point at full length.
-    let steps: Vec<u64> = plan
-        .points
-        .iter()
-        .map(|pt| {
-            Params::from_spec(&with_pins(
-                &pt.spec,
-                pt.random_pins,
-                &(0..pt.random_pins.map_or(0, |r| r.count)).collect::<Vec<_>>(),
-            ))
-            .map_or(0, |p| p.steps)
-        })
-        .collect();
-    // For each job, the job it repeats exactly, if any.
-    let mut first: HashMap<(usize, Vec<u32>), usize> = HashMap::new();
-    let repeats: Vec<Option<usize>> = jobs
-        .iter()
-        .enumerate()
-        .map(|(k, &(p, r))| {
-            let point = &plan.points[p];
-            if !seed_only_picks_pins(plan, point) {
-                return None;
-            }
-            let (_, _, pins) = seed_and_pins(plan, point, r);
-            let j = *first.entry((p, pins)).or_insert(k);
-            (j != k).then_some(j)
-        })
-        .collect();
+    let table = Jobs::of(plan);
+    let (jobs, repeats) = (&table.list, &table.repeats);
+    let steps = point_steps(plan);
     let mut copies: Vec<Vec<usize>> = vec![Vec::new(); jobs.len()];
     for (k, j) in repeats.iter().enumerate() {
         if let Some(j) = *j {
@@ -334,15 +367,7 @@ pub fn run_all(
             done_before[k] = Some(r.clone());
         }
     }
-    let copy_of = |source: &RunResult, k: usize| {
-        let (p, rep) = jobs[k];
-        let mut copy = source.clone();
-        copy.repetition = rep;
-        copy.seed = run_seed(plan.spec.seed, p, rep);
-        copy.same_as = Some(source.repetition);
-        copy.wall_time = 0.0;
-        copy
-    };
+    let copy_of = |source: &RunResult, k: usize| table.copy_of(plan, source, k);
     // Copies of runs done before, whose own line was not written.
     for k in 0..jobs.len() {
         if let (Some(j), None) = (repeats[k], &done_before[k])

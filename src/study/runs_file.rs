@@ -45,12 +45,7 @@ impl RunsFile {
 
     /// Append one run, as one write of the whole line.
     pub fn append(&self, run: &RunResult) -> io::Result<()> {
-        let line = Line {
-            result: run.clone(),
-            times: run.times.clone(),
-            series: run.series.clone(),
-        };
-        let mut bytes = serde_json::to_vec(&line).map_err(io::Error::other)?;
+        let mut bytes = encode(run)?;
         bytes.push(b'\n');
         let mut f = self
             .file
@@ -60,19 +55,31 @@ impl RunsFile {
     }
 }
 
+/// One run as one line of JSON (no newline): its results, times and
+/// series.
+pub fn encode(run: &RunResult) -> io::Result<Vec<u8>> {
+    let line = Line {
+        result: run.clone(),
+        times: run.times.clone(),
+        series: run.series.clone(),
+    };
+    serde_json::to_vec(&line).map_err(io::Error::other)
+}
+
+/// A run from its line, if the line is whole.
+pub fn decode(line: &str) -> Option<RunResult> {
+    serde_json::from_str::<Line>(line).ok().map(|l| RunResult {
+        times: l.times,
+        series: l.series,
+        ..l.result
+    })
+}
+
 /// The runs `dir/runs.jsonl` holds (none if it is absent).
 pub fn read(dir: &Path) -> Vec<RunResult> {
     let Ok(text) = std::fs::read_to_string(dir.join(RUNS)) else {
         return Vec::new();
     };
     let whole = text.rfind('\n').map_or(0, |k| k + 1);
-    text[..whole]
-        .lines()
-        .filter_map(|l| serde_json::from_str::<Line>(l).ok())
-        .map(|l| RunResult {
-            times: l.times,
-            series: l.series,
-            ..l.result
-        })
-        .collect()
+    text[..whole].lines().filter_map(decode).collect()
 }

@@ -8,3 +8,4 @@ mod frame_fixture;
 mod mesh_cli;
 mod replay_cli;
 mod run_cli;
+mod study_slices;
