@@ -2479,8 +2479,10 @@ components:
         A realtime session's estimate, made when it is created, of whether
         it keeps up: the steps a second it needs (`speed / dt`) against the
         steps a second a copy of its cloth, built from the same spec on the
-        same threads, took on this server for about 25 ms just then. A
-        measure of this machine under its load of the moment.
+        same threads, took on this server just then: stepped for about
+        25 ms (25 ms more when that says it cannot keep up), the best of
+        its slices of 3 ms or more. A measure of this machine under its
+        load of the moment.
       required: [needed_steps_per_second, measured_steps_per_second, factor, keeps_up, threads, needed_particle_steps_per_second]
       additionalProperties: false
       properties:

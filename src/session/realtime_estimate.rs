@@ -2,7 +2,8 @@
 //! steps a second it needs (its speed over its time step) against the
 //! steps a second this server steps its cloth now, measured by stepping a
 //! copy of it (built from the same spec, on the same number of threads)
-//! for a few milliseconds. The measure is of this machine under its load
+//! for about 25 ms (25 ms more when that says it cannot keep up), the
+//! best of its slices of 3 ms or more. The measure is of this machine under its load
 //! of the moment, not a constant; a busy server measures less.
 
 use std::time::{Duration, Instant};
@@ -11,9 +12,13 @@ use serde::Serialize;
 
 use crate::cloth::{Params, Simulation};
 
-/// How long the copy is stepped, after one step to warm it (at least one
-/// step is timed, however long it takes).
+/// How long the copy is stepped in all, after one step to warm it (at
+/// least one step is timed, however long it takes).
 pub const PROBE: Duration = Duration::from_millis(25);
+
+/// The shortest slice whose rate counts: long enough to hold any work a
+/// cloth does only every few steps, short enough for several in `PROBE`.
+const SLICE: Duration = Duration::from_millis(3);
 
 /// At most this many steps are timed (a tiny cloth steps in microseconds).
 const PROBE_STEPS: u64 = 20_000;
@@ -60,16 +65,12 @@ pub fn estimate(params: &Params, threads: usize, speed: f64) -> Option<RealtimeE
     let needed = speed / params.dt;
     let mut copy = Simulation::new(params.clone(), threads);
     copy.advance(1).ok()?;
-    let start = Instant::now();
-    let mut steps = 0u64;
-    // Doubling slices, so the clock is read a few dozen times at most.
-    while steps < PROBE_STEPS && (steps == 0 || start.elapsed() < PROBE) {
-        let n = steps.max(1).min(PROBE_STEPS - steps);
-        copy.advance(n).ok()?;
-        steps += n;
+    let mut measured = probe(&mut copy)?;
+    // One more look before saying it cannot keep up: a moment of other
+    // work elsewhere slows one probe, a cloth too heavy slows both.
+    if measured < needed {
+        measured = measured.max(probe(&mut copy)?);
     }
-    let wall = start.elapsed().as_secs_f64().max(1e-9);
-    let measured = steps as f64 / wall;
     let factor = measured / needed;
     Some(RealtimeEstimate {
         needed_steps_per_second: needed,
@@ -78,5 +79,34 @@ pub fn estimate(params: &Params, threads: usize, speed: f64) -> Option<RealtimeE
         keeps_up: factor >= 1.0,
         threads,
         needed_particle_steps_per_second: needed * params.particles() as f64,
+    })
+}
+
+/// Steps a second of `copy`: slices that double until one takes `SLICE`,
+/// then slices of that size until `PROBE` is spent; the best of those
+/// slices (another process only ever slows a slice), or, if none was that
+/// long, the rate of all the steps together. None if it cannot step.
+fn probe(copy: &mut Simulation) -> Option<f64> {
+    let start = Instant::now();
+    let (mut n, mut steps, mut best) = (1u64, 0u64, 0.0f64);
+    loop {
+        let t = Instant::now();
+        copy.advance(n).ok()?;
+        let wall = t.elapsed();
+        steps += n;
+        if wall >= SLICE {
+            best = best.max(n as f64 / wall.as_secs_f64());
+        } else {
+            n = n.saturating_mul(2);
+        }
+        if start.elapsed() >= PROBE || steps >= PROBE_STEPS {
+            break;
+        }
+        n = n.min(PROBE_STEPS - steps);
+    }
+    Some(if best > 0.0 {
+        best
+    } else {
+        steps as f64 / start.elapsed().as_secs_f64().max(1e-9)
     })
 }

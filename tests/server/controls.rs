@@ -106,4 +106,6 @@ async fn a_batch_fork_past_the_last_step_finishes_at_once() {
     let fork_url = format!("{sessions}/{}", fork["id"].as_str().expect("id"));
     let done = common::poll_json(&client, &fork_url, limit, |v| v["status"] == "finished").await;
     assert_eq!(done["step"].as_u64(), Some(at), "{done}");
+    let r = client.delete(&url).send().await.expect("delete");
+    assert_eq!(r.status(), 200);
 }

@@ -13,6 +13,18 @@ fn spec(n: u32, dt: f64) -> Value {
     s
 }
 
+/// Delete session `v` (a realtime session steps until it is deleted, and
+/// an in-process server's sessions outlive the test otherwise).
+async fn delete(client: &reqwest::Client, base: &str, v: &Value) {
+    let id = v["id"].as_str().expect("id");
+    let r = client
+        .delete(format!("{base}/api/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("delete");
+    assert_eq!(r.status(), 200, "delete {id}");
+}
+
 async fn create(client: &reqwest::Client, base: &str, body: Value) -> (u16, Value) {
     let r = client
         .post(format!("{base}/api/v1/sessions"))
@@ -67,6 +79,8 @@ async fn a_session_that_cannot_keep_up_is_warned_or_refused_and_one_that_can_is_
     let hard = json!({ "spec": spec(48, 1e-6), "mode": "realtime" });
     let (status, warned) = create(&client, &base, hard.clone()).await;
     assert_eq!(status, 201, "{warned}");
+    // It steps flat out on a core: gone before anything else is measured.
+    delete(&client, &base, &warned).await;
     let e = &warned["realtime_estimate"];
     assert_eq!(e["keeps_up"], false, "{e}");
     assert!(e["factor"].as_f64().expect("factor") < 0.5, "{e}");
@@ -107,6 +121,8 @@ async fn a_session_that_cannot_keep_up_is_warned_or_refused_and_one_that_can_is_
     .await;
     assert_eq!(status, 201, "{fine}");
     assert_eq!(fine["warnings"], json!([]));
+    delete(&client, &base, &fine).await;
+    delete(&client, &base, &easy).await;
 
     // A batch session runs as fast as it goes: no estimate.
     let (status, batch) = create(

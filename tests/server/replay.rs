@@ -122,13 +122,14 @@ async fn drive(client: &reqwest::Client, base: &str) -> String {
         "acks in order: {steps:?}"
     );
     assert!(steps[0] > 0, "controls inside the run: {steps:?}");
-    // Enough frames to compare (a frame per 10 steps), however slowly a
-    // loaded machine keeps up with realtime.
+    // Enough frames to compare, however slowly a loaded machine keeps up
+    // with realtime: a frame every 1 / 30 s of simulated time, 33 or 34
+    // steps at dt = 1 ms, so 40 frames by step 1400.
     let last = steps.last().copied().unwrap_or(0);
     wait(client, &format!("{sessions}/{id}"), |v| {
         v["step"]
             .as_u64()
-            .is_some_and(|s| s >= (last + 100).max(400))
+            .is_some_and(|s| s >= (last + 100).max(1400))
     })
     .await;
     id
