@@ -20,6 +20,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering::Relaxed;
 
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
@@ -228,22 +229,18 @@ pub fn run_slice(
         .collect();
     let skipped = mine.len() - todo.len();
     let steps = super::runner::point_steps(&plan);
-    progress
-        .runs_total
-        .store(todo.len(), std::sync::atomic::Ordering::Relaxed);
+    progress.runs_total.store(todo.len(), Relaxed);
     progress.steps_total.store(
         todo.iter().map(|&k| steps[file.runs[k].point]).sum(),
-        std::sync::atomic::Ordering::Relaxed,
+        Relaxed,
     );
     let next = std::sync::atomic::AtomicUsize::new(0);
     let failed = std::sync::Mutex::new(None);
     std::thread::scope(|s| {
         for _ in 0..threads.clamp(1, todo.len().max(1)) {
             s.spawn(|| {
-                while let Some(&k) =
-                    todo.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
-                {
-                    if progress.cancel.load(std::sync::atomic::Ordering::Relaxed) {
+                while let Some(&k) = todo.get(next.fetch_add(1, Relaxed)) {
+                    if progress.cancel.load(Relaxed) {
                         break;
                     }
                     let run = &file.runs[k];
@@ -253,15 +250,11 @@ pub fn run_slice(
                         .and_then(|bytes| write_whole(&run_path(dir, k), &bytes));
                     match written {
                         Ok(()) => {
-                            progress
-                                .runs_done
-                                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            progress.runs_done.fetch_add(1, Relaxed);
                             on_done(&result);
                         }
                         Err(e) => {
-                            progress
-                                .cancel
-                                .store(true, std::sync::atomic::Ordering::Relaxed);
+                            progress.cancel.store(true, Relaxed);
                             let mut f = failed
                                 .lock()
                                 .unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -306,6 +299,17 @@ pub fn aggregate(dir: &Path, command: &str) -> anyhow::Result<Aggregated> {
         }
     }
     let missing = done.iter().filter(|r| r.is_none()).count();
+    // The slices ran side by side: the study took about as long as its
+    // longest slice.
+    let wall_time = (0..file.slices)
+        .map(|i| {
+            slice_runs(&file, i, file.slices)
+                .iter()
+                .filter_map(|&k| done[k].as_ref())
+                .map(|r| r.wall_time)
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max);
     let results: Vec<RunResult> = done.into_iter().flatten().collect();
     if results.is_empty() {
         bail!(
@@ -315,21 +319,6 @@ pub fn aggregate(dir: &Path, command: &str) -> anyhow::Result<Aggregated> {
     }
     let agg = Aggregate::new(&plan, &results);
     let analysis = source.analyse(&plan, &agg);
-    // The slices ran side by side: the study took about as long as its
-    // longest slice.
-    let wall_time = (0..file.slices)
-        .map(|i| {
-            slice_runs(&file, i, file.slices)
-                .iter()
-                .filter_map(|&k| {
-                    results.iter().find(|r| {
-                        r.point == file.runs[k].point && r.repetition == file.runs[k].repetition
-                    })
-                })
-                .map(|r| r.wall_time)
-                .sum::<f64>()
-        })
-        .fold(0.0, f64::max);
     let missing_note = if missing > 0 {
         format!(
             "; {missing} of {} runs not finished, left out",
