@@ -2488,7 +2488,7 @@ components:
       properties:
         needed_steps_per_second: { type: number, description: 'speed / dt' }
         measured_steps_per_second: { type: number, description: the copy's steps a second of wall time }
-        factor: { type: number, description: 'measured / needed: 1 or more keeps up, with that margin' }
+        factor: { type: number, description: 'measured / needed: 1 or more keeps up, with that margin; finite (at most the largest double, for a speed that needs almost no steps)' }
         keeps_up: { type: boolean, description: factor is at least 1 }
         threads: { type: integer, minimum: 1, maximum: 16 }
         needed_particle_steps_per_second: { type: number, description: particles times needed_steps_per_second }

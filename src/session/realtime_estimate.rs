@@ -30,7 +30,8 @@ pub struct RealtimeEstimate {
     pub needed_steps_per_second: f64,
     /// Steps a second its copy took when measured.
     pub measured_steps_per_second: f64,
-    /// measured / needed: 1 or more keeps up, with that margin.
+    /// measured / needed: 1 or more keeps up, with that margin; always
+    /// finite (at most `f64::MAX`, for a speed so small it needs no steps).
     pub factor: f64,
     /// Whether `factor` is at least 1.
     pub keeps_up: bool,
@@ -71,7 +72,10 @@ pub fn estimate(params: &Params, threads: usize, speed: f64) -> Option<RealtimeE
     if measured < needed {
         measured = measured.max(probe(&mut copy)?);
     }
-    let factor = measured / needed;
+    // A speed near zero needs almost no steps: the ratio can overflow (or
+    // `needed` underflow to 0), and JSON has no infinity; the largest
+    // finite number says the same.
+    let factor = (measured / needed).min(f64::MAX);
     Some(RealtimeEstimate {
         needed_steps_per_second: needed,
         measured_steps_per_second: measured,
@@ -109,4 +113,34 @@ fn probe(copy: &mut Simulation) -> Option<f64> {
     } else {
         steps as f64 / start.elapsed().as_secs_f64().max(1e-9)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small() -> Params {
+        let mut s = crate::cloth::spec::ClothSpec::example();
+        s.grid.nx = 4;
+        s.grid.ny = 4;
+        Params::from_spec(&s).expect("a valid 4 x 4 cloth")
+    }
+
+    #[test]
+    fn the_factor_is_finite_for_the_smallest_speed() {
+        // 5e-324 is the smallest positive f64: measured / needed overflows.
+        let e = estimate(&small(), 1, 5e-324).expect("a 4 x 4 cloth steps");
+        assert!(e.factor.is_finite(), "factor {}", e.factor);
+        assert!(e.keeps_up);
+        let json = serde_json::to_value(&e).expect("an estimate serializes");
+        assert!(json["factor"].is_number(), "{json}");
+    }
+
+    #[test]
+    fn a_speed_beyond_the_machine_does_not_keep_up() {
+        // 1e12 simulated seconds a wall second: over 1e12 steps a second.
+        let e = estimate(&small(), 1, 1e12).expect("a 4 x 4 cloth steps");
+        assert!(e.factor < 1.0 && !e.keeps_up, "{e:?}");
+        assert!(e.warning().is_some());
+    }
 }
