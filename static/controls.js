@@ -74,12 +74,16 @@ function selectJsonKey(field) {
   ta.setSelectionRange(at, at + key.length + 2);
 }
 
+// A grid's particle by its (i, j); a mesh's (its particles in one row of
+// the stream's grid, j always 0) by its vertex number.
+const at = (c, mesh) => (mesh ? `vertex ${c.i}` : `(${c.i}, ${c.j})`);
+
 const OP_TEXT = {
   wind: (c) => `wind ${c.velocity ? "[" + c.velocity.map((x) => x.toFixed(2)).join(", ") + "] m/s" : ""}${c.gusts !== undefined ? " gusts " + (c.gusts ? "on" : "off") : ""}`,
-  pin: (c) => `pin (${c.i}, ${c.j})`,
-  unpin: (c) => `unpin (${c.i}, ${c.j})`,
-  drag: (c) => `drag (${c.i}, ${c.j})`,
-  release: (c) => `release (${c.i}, ${c.j})`,
+  pin: (c, mesh) => `pin ${at(c, mesh)}`,
+  unpin: (c, mesh) => `unpin ${at(c, mesh)}`,
+  drag: (c, mesh) => `drag ${at(c, mesh)}`,
+  release: (c, mesh) => `release ${at(c, mesh)}`,
 };
 
 export class Controls {
@@ -210,7 +214,7 @@ export class Controls {
       li.className = "pending";
       li.dataset.id = id;
       li.dataset.op = control.op;
-      li.textContent = `#${id} ${(OP_TEXT[control.op] || (() => control.op))(control)}: sent…`;
+      li.textContent = `#${id} ${(OP_TEXT[control.op] || (() => control.op))(control, Boolean(this.telar.hello?.spec?.mesh))}: sent…`;
       $("acks").prepend(li);
       while ($("acks").children.length > 50) $("acks").lastChild.remove();
       this.pending.set(id, li);

@@ -75,6 +75,9 @@ test("viewer: a built-in mesh is drawn, pinned by a click and dragged", async ()
   const picked = await page.evaluate(() => window.telar.lastClickPick);
   assert.ok(picked >= 0, "the click picked no vertex");
   await until("the pin on the server", async () => (await rest(`/api/v1/sessions/${id}`)).pinned.includes(picked));
+  // The controls' list names a mesh's vertex by its number, not as (i, j).
+  const acks = await page.locator("#acks").innerText();
+  assert.match(acks, new RegExp(`pin vertex ${picked}\\b`), `the controls' list says: ${acks}`);
 
   // Ctrl-drag the bottom right corner 100 px right and 80 px up.
   const dragK = 20 * 21 + 20;
