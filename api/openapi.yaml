@@ -3752,6 +3752,23 @@ components:
           default: false
         spec:
           $ref: '#/components/schemas/StudySpec'
+        placement:
+          type: string
+          enum: [local, cluster]
+          default: local
+          description: |
+            Where the runs are run: on this server's study threads, or as
+            a Kubernetes Indexed Job on the cluster this server was
+            started for (`telar serve --cluster-image ...`; docs/deploy.md).
+            `cluster` on a server without one: 422, field `placement`.
+        slices:
+          type: integer
+          minimum: 1
+          maximum: 256
+          description: |
+            With `placement: cluster` only: the Job's slices, one pod each
+            (default the server's `--cluster-slices`, cut to the runs); at
+            most one a run to be run, else 422 with field `slices`.
       oneOf:
         - required: [builtin]
         - required: [spec]
@@ -3880,7 +3897,7 @@ components:
     StudyView:
       type: object
       description: A study as the API shows it.
-      required: [id, name, title, status, progress, created, threads]
+      required: [id, name, title, status, progress, created, threads, placement]
       properties:
         id:
           type: string
@@ -3912,7 +3929,20 @@ components:
           description: When it started, UTC.
         threads:
           type: integer
-          description: Worker threads it runs on.
+          description: Worker threads it runs on (on this server).
+        placement:
+          type: string
+          enum: [local, cluster]
+          description: Where its runs are run.
+        cluster:
+          type: object
+          description: Its Kubernetes Job, when placed on the cluster.
+          required: [job, namespace, slices]
+          additionalProperties: false
+          properties:
+            job: { type: string, description: The Job's name, example: telar-study-st1 }
+            namespace: { type: string }
+            slices: { type: integer, minimum: 1, description: The Job's completions, one pod each }
         runs:
           type: integer
           description: Once done, runs completed.

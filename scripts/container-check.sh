@@ -14,7 +14,8 @@
 #   - a session created over REST streams frames out of the container
 #     (scripts/stream_check.py);
 #   - SIGTERM with a session running: the container exits with code 0 within 5 s;
-#   - the manifests in deploy/k8s validate with --strict, with no warnings.
+#   - the manifests in deploy/k8s, and the Job a study placed on the cluster gets
+#     (tests/server/expected/cluster-job.json), validate with --strict, no warnings.
 # Settings (environment): IMAGE (localhost/telar:ci), HOST_PORT (18090), QUICK_BUILD
 #   (1: build with 16 codegen units and no LTO, as CI does; default 0), WORK
 #   (a folder for the tools, the venv and the logs; kept between runs).
@@ -162,7 +163,9 @@ trap - EXIT
 
 step "validate the Kubernetes manifests offline (kubernetes-validate --strict)"
 [ -d "$K8S_DIR" ] || die "no $K8S_DIR"
-out=$("$VENV/bin/kubernetes-validate" --strict "$K8S_DIR"/*.yaml 2>&1) || { echo "$out"; die "a manifest does not validate"; }
+# With them, the Job the server creates for a study placed on the cluster, as
+# tests/server/cluster_studies.rs records it.
+out=$("$VENV/bin/kubernetes-validate" --strict "$K8S_DIR"/*.yaml "$PROJECT_DIR/tests/server/expected/cluster-job.json" 2>&1) || { echo "$out"; die "a manifest does not validate"; }
 echo "$out"
 # An unknown apiVersion or kind is only a warning there.
 ! grep -qi 'warn' <<<"$out" || die "kubernetes-validate warned"

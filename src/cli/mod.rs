@@ -3,6 +3,7 @@
 
 mod bench_command;
 pub mod bench_workload;
+mod cluster_args;
 mod data_args;
 mod equilibrium_command;
 mod export_command;

@@ -21,6 +21,8 @@ pub struct ServeArgs {
     pub addr: SocketAddr,
     #[command(flatten)]
     pub data: super::data_args::DataArgs,
+    #[command(flatten)]
+    pub cluster: super::cluster_args::ClusterArgs,
     /// Keep this replica's N newest runs; older ended ones are removed with
     /// their files (0: keep all). A live run is never removed.
     #[arg(long, env = "TELAR_KEEP_RUNS", default_value_t = 0)]
@@ -196,6 +198,13 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let cluster = match a.cluster.config() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("telar serve: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let config = ServerConfig {
         addr: a.addr,
         data_dir: a.data.data_dir,
@@ -226,6 +235,7 @@ pub fn serve(a: ServeArgs) -> ExitCode {
             max_runs: a.max_study_runs,
             max_particles: a.max_particles,
             threads: a.study_threads,
+            cluster,
         },
         database,
         retention: Retention {

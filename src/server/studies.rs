@@ -20,7 +20,9 @@ use serde_json::{Value, json};
 use super::auth::Who;
 use super::json_body::{body_text, parse_body_allowing};
 use super::{ApiError, AppState};
-use crate::session::study_jobs::{CANCEL_WAIT, CreateStudy, End, Study, StudyError, StudyStatus};
+use crate::session::study_jobs::{
+    CANCEL_WAIT, ClusterPlacement, CreateStudy, End, Placement, Study, StudyError, StudyStatus,
+};
 use crate::study::Finding;
 
 impl From<StudyError> for ApiError {
@@ -74,6 +76,10 @@ pub struct StudyView {
     pub progress: ProgressView,
     pub created: String,
     pub threads: usize,
+    pub placement: Placement,
+    /// Its Job, when placed on the cluster.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cluster: Option<ClusterPlacement>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub runs: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -103,6 +109,12 @@ fn view(s: &Study) -> StudyView {
         },
         created: s.created.clone(),
         threads: s.threads,
+        placement: if s.cluster.is_some() {
+            Placement::Cluster
+        } else {
+            Placement::Local
+        },
+        cluster: s.cluster.clone(),
         runs: None,
         diverged: None,
         wall_time: None,

@@ -8,6 +8,8 @@
 //! look up, insert or remove, never across an await or a blocking call.
 
 pub mod checkpoints;
+pub mod cluster_job;
+mod cluster_studies;
 pub mod counters;
 mod frame;
 pub mod realtime_estimate;

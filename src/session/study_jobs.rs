@@ -21,6 +21,8 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
+use super::cluster_job::{self, ClusterConfig, MAX_SLICES};
+use super::cluster_studies::{self, Placed};
 use crate::cloth::SpecError;
 use crate::io::timestamp;
 use crate::store::{Principal, RunEnd, RunKind, RunQuery, RunRecord, Store};
@@ -45,6 +47,9 @@ pub struct StudyLimits {
     /// Worker threads of each study, one run each; 0 means all cores
     /// (`--study-threads`).
     pub threads: usize,
+    /// The cluster a study may be placed on (`"placement": "cluster"`),
+    /// if this server has one (`--cluster-image` and the rest).
+    pub cluster: Option<ClusterConfig>,
 }
 
 impl Default for StudyLimits {
@@ -55,6 +60,7 @@ impl Default for StudyLimits {
             max_runs: 2000,
             max_particles: 65_536,
             threads: 0,
+            cluster: None,
         }
     }
 }
@@ -121,6 +127,33 @@ pub struct CreateStudy {
     /// A study spec (as `telar study FILE` reads).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spec: Option<StudySpec>,
+    /// Where its runs are run: on this server's threads (the default) or
+    /// as a Kubernetes Job on the cluster.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placement: Option<Placement>,
+    /// The Job's slices, one pod each (cluster placement only; default the
+    /// server's `--cluster-slices`, at most one a run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slices: Option<usize>,
+}
+
+/// Where a study's runs are run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// On this server's study threads.
+    #[default]
+    Local,
+    /// As an Indexed Job on the cluster this server is configured for.
+    Cluster,
+}
+
+/// A study placed on the cluster: its Job and slices.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ClusterPlacement {
+    pub job: String,
+    pub namespace: String,
+    pub slices: usize,
 }
 
 /// A study's request, in its folder.
@@ -175,6 +208,8 @@ pub struct Study {
     interrupting: AtomicBool,
     /// The id of the token that made it (empty without auth).
     pub owner: String,
+    /// Its Job, when placed on the cluster.
+    pub cluster: Option<ClusterPlacement>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -304,6 +339,8 @@ pub struct StudyRegistry {
     pub threads: usize,
     /// `<data_dir>/studies`.
     pub dir: PathBuf,
+    /// The cluster studies may be placed on, if any.
+    cluster: Option<ClusterConfig>,
     /// Put before every id: this replica's name and a dot, or nothing.
     id_prefix: String,
     /// This replica's name in the catalogue (empty when alone).
@@ -336,6 +373,7 @@ impl StudyRegistry {
             max_particles: limits.max_particles,
             threads,
             dir: data_dir.join("studies"),
+            cluster: limits.cluster.clone(),
             id_prefix: replica.map(|r| format!("{r}.")).unwrap_or_default(),
             replica: replica.unwrap_or_default().to_string(),
             store,
@@ -356,7 +394,9 @@ impl StudyRegistry {
     /// Check a request in full (name, spec, limits), then start the study.
     pub fn create(&self, req: CreateStudy, who: &Principal) -> Result<Arc<Study>, StudyError> {
         let asked = serde_json::to_vec_pretty(&req).unwrap_or_default();
+        let (placement, slices) = (req.placement.unwrap_or_default(), req.slices);
         let (source, plan, command) = check(req, self.max_runs, self.max_particles)?;
+        let slices = self.placed_slices(placement, slices, &plan)?;
         let data_dir = self.dir.parent().unwrap_or(&self.dir);
         super::check_stored(&self.store, data_dir, &self.replica, who).map_err(|e| match e {
             super::SessionError::Quota { quota, message } => StudyError::Quota { quota, message },
@@ -436,7 +476,7 @@ impl StudyRegistry {
         if let Err(e) = kept {
             tracing::error!(%id, "cannot keep the study's request (it cannot be resumed): {e}");
         }
-        let study = self.study(&id, &plan, timestamp::now(), &who.owner);
+        let study = self.study(&id, &plan, timestamp::now(), &who.owner, slices);
         let dropped = {
             let mut studies = lock(&self.studies);
             let dropped = to_drop
@@ -454,17 +494,81 @@ impl StudyRegistry {
         Ok(study)
     }
 
-    /// The study object of a plan (not yet listed or started).
-    fn study(&self, id: &str, plan: &Plan, created: String, owner: &str) -> Arc<Study> {
+    /// The slices of a study placed on the cluster (None: placed here),
+    /// or why the placement is refused.
+    fn placed_slices(
+        &self,
+        placement: Placement,
+        slices: Option<usize>,
+        plan: &Plan,
+    ) -> Result<Option<usize>, StudyError> {
+        let cluster = match (placement, &self.cluster) {
+            (Placement::Local, _) => {
+                return match slices {
+                    Some(_) => Err(invalid_value(
+                        "slices",
+                        "slices: only for a study with \"placement\": \"cluster\"".into(),
+                    )),
+                    None => Ok(None),
+                };
+            }
+            (Placement::Cluster, None) => {
+                return Err(invalid_value(
+                    "placement",
+                    "placement: this server places no study on a cluster (it was started \
+                     without --cluster-image); leave placement out, or \"local\""
+                        .into(),
+                ));
+            }
+            (Placement::Cluster, Some(c)) => c,
+        };
+        let n = slices.unwrap_or(cluster.slices);
+        let to_run = study::runner::Jobs::of(plan)
+            .repeats
+            .iter()
+            .filter(|r| r.is_none())
+            .count();
+        if !(1..=MAX_SLICES).contains(&n) {
+            return Err(invalid_value(
+                "slices",
+                format!("slices: {n} is not from 1 to {MAX_SLICES}"),
+            ));
+        }
+        // The default is cut to the runs; a number asked for is refused.
+        match slices {
+            Some(n) if n > to_run => Err(invalid_value(
+                "slices",
+                format!("slices: {n} slices for {to_run} runs to run; at most one slice a run"),
+            )),
+            _ => Ok(Some(n.min(to_run.max(1)))),
+        }
+    }
+
+    /// The study object of a plan (not yet listed or started), placed on
+    /// the cluster in `slices` slices, or here.
+    fn study(
+        &self,
+        id: &str,
+        plan: &Plan,
+        created: String,
+        owner: &str,
+        slices: Option<usize>,
+    ) -> Arc<Study> {
         let progress = Progress::default();
         progress.runs_total.store(plan.runs(), Ordering::Relaxed);
+        let placed = slices.zip(self.cluster.as_ref());
         Arc::new(Study {
             id: id.to_string(),
             name: plan.spec.name.clone(),
             title: plan.spec.title.clone(),
             created,
             threads: self.threads,
-            dir: self.dir.join(id),
+            dir: placed.map_or_else(|| self.dir.join(id), |(_, c)| c.study_dir(id)),
+            cluster: placed.map(|(slices, c)| ClusterPlacement {
+                job: cluster_job::job_name(id),
+                namespace: c.namespace.clone(),
+                slices,
+            }),
             progress,
             end: Mutex::new(End::Running),
             worker: Mutex::new(None),
@@ -485,9 +589,13 @@ impl StudyRegistry {
     ) {
         let worker = Arc::clone(study);
         let threads = self.threads;
+        let cluster = study.cluster.as_ref().and(self.cluster.clone());
         let spawned = std::thread::Builder::new()
             .name(format!("study-{}", study.id))
-            .spawn(move || work(&worker, &source, &plan, threads, &command, &earlier));
+            .spawn(move || match cluster {
+                Some(c) => work_on_cluster(&worker, &source, &plan, &c, &command),
+                None => work(&worker, &source, &plan, threads, &command, &earlier),
+            });
         match spawned {
             Ok(h) => *lock(&study.worker) = Some(h),
             Err(e) => study.finish(End::Failed(format!("cannot start its thread: {e}"))),
@@ -531,9 +639,15 @@ impl StudyRegistry {
                 .map_err(|e| e.to_string())
                 .and_then(|b| serde_json::from_slice::<CreateStudy>(&b).map_err(|e| e.to_string()));
             let checked = asked.and_then(|req| {
-                check(req, self.max_runs, self.max_particles).map_err(|e| e.to_string())
+                let (placement, slices) = (req.placement.unwrap_or_default(), req.slices);
+                let (source, plan, command) =
+                    check(req, self.max_runs, self.max_particles).map_err(|e| e.to_string())?;
+                let slices = self
+                    .placed_slices(placement, slices, &plan)
+                    .map_err(|e| e.to_string())?;
+                Ok((source, plan, command, slices))
             });
-            let (source, plan, command) = match checked {
+            let (source, plan, command, slices) = match checked {
                 Ok(c) => c,
                 Err(e) => {
                     tracing::warn!(%id, "an interrupted study cannot be resumed: {e}");
@@ -546,7 +660,7 @@ impl StudyRegistry {
             }
             let earlier = runs_file::read(&dir);
             tracing::info!(%id, done = earlier.len(), runs = plan.runs(), "resuming a study");
-            let study = self.study(id, &plan, row.created.clone(), &row.owner);
+            let study = self.study(id, &plan, row.created.clone(), &row.owner, slices);
             lock(&self.studies).push(Arc::clone(&study));
             self.spawn(&study, source, plan, command, earlier);
             resumed.push(id.clone());
@@ -566,12 +680,14 @@ impl StudyRegistry {
         Some(study)
     }
 
-    /// Drop an ended study's row and folder.
+    /// Drop an ended study's row and folders (its request's, and its
+    /// files' on the cluster's volume when it was placed there).
     fn forget(&self, study: &Study) {
         if let Err(e) = self.store.remove(&study.id) {
             tracing::error!(id = %study.id, "cannot remove the study from the catalogue: {e}");
         }
         let _ = std::fs::remove_dir_all(&study.dir);
+        let _ = std::fs::remove_dir_all(self.dir.join(&study.id));
     }
 
     /// Refuse new studies from now on.
@@ -642,6 +758,40 @@ fn work(
         Ok(Err(e)) => End::Failed(format!("{e:#}")),
         Err(_) => End::Failed("the study's thread panicked".into()),
     };
+    conclude(study, end);
+}
+
+/// The study thread of a study placed on the cluster: its Job followed to
+/// its end.
+fn work_on_cluster(
+    study: &Study,
+    source: &Source,
+    plan: &Plan,
+    cluster: &ClusterConfig,
+    command: &str,
+) {
+    let slices = study.cluster.as_ref().map_or(1, |c| c.slices);
+    let placed = Placed {
+        id: &study.id,
+        dir: &study.dir,
+        source,
+        plan,
+        command,
+        cluster,
+        slices,
+        progress: &study.progress,
+        interrupting: &study.interrupting,
+    };
+    let end = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        cluster_studies::run(&placed)
+    }))
+    .unwrap_or_else(|_| End::Failed("the study's thread panicked".into()));
+    conclude(study, end);
+}
+
+/// Record how a study thread ended: interrupted by a shutdown (to be
+/// resumed), or its end.
+fn conclude(study: &Study, end: End) {
     if study.interrupting.load(Ordering::Acquire) && !matches!(end, End::Done(_)) {
         tracing::info!(id = %study.id, "study interrupted by the shutdown");
         study.interrupted();

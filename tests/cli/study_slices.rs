@@ -4,7 +4,6 @@
 //! but for wall times and the command quoted; a slice killed mid-way and
 //! run again does only the rest, and the study completes the same.
 
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -27,6 +26,8 @@ fn ok(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
+use crate::common::study_files::same_files;
+
 fn s(p: &Path) -> &str {
     p.to_str().expect("a UTF-8 path")
 }
@@ -44,66 +45,6 @@ fn four_slices(dir: &Path) {
     for (i, c) in children.into_iter().enumerate() {
         let out = ok(&c.expect("run a slice"));
         assert!(out.contains(&format!("slice {i} of 4")), "{out}");
-    }
-}
-
-/// `telar study`'s files in `local` and the aggregate's in `sliced` agree:
-/// byte for byte, but for the wall times and the command (report.md's
-/// first lines, runs.csv's wall_time column, summary.json's threads and
-/// wall_time).
-fn same_files(local: &Path, sliced: &Path) {
-    let names: BTreeSet<String> = std::fs::read_dir(local)
-        .expect("the local study")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    assert!(
-        names.contains("report.md") && names.contains("points.csv"),
-        "{names:?}"
-    );
-    for name in &names {
-        let a = std::fs::read(local.join(name)).expect("a local file");
-        let b = std::fs::read(sliced.join(name)).unwrap_or_else(|e| panic!("{name} sliced: {e}"));
-        match name.as_str() {
-            "report.md" => {
-                let keep = |t: &[u8]| -> Vec<String> {
-                    String::from_utf8_lossy(t)
-                        .lines()
-                        .filter(|l| !l.starts_with("Command: ") && !l.contains(" s wall"))
-                        .map(str::to_string)
-                        .collect()
-                };
-                assert_eq!(keep(&a), keep(&b), "report.md");
-            }
-            "runs.csv" => {
-                let drop_wall = |t: &[u8]| -> Vec<String> {
-                    let text = String::from_utf8_lossy(t).into_owned();
-                    let header: Vec<&str> = text.lines().next().unwrap_or("").split(',').collect();
-                    let w = header
-                        .iter()
-                        .position(|h| *h == "wall_time")
-                        .expect("a wall_time column");
-                    text.lines()
-                        .map(|l| {
-                            let mut f: Vec<&str> = l.split(',').collect();
-                            f.remove(w);
-                            f.join(",")
-                        })
-                        .collect()
-                };
-                assert_eq!(drop_wall(&a), drop_wall(&b), "runs.csv");
-            }
-            "summary.json" => {
-                let mut a: serde_json::Value = serde_json::from_slice(&a).expect("json");
-                let mut b: serde_json::Value = serde_json::from_slice(&b).expect("json");
-                for v in [&mut a, &mut b] {
-                    let o = v.as_object_mut().expect("an object");
-                    o.remove("threads");
-                    o.remove("wall_time");
-                }
-                assert_eq!(a, b, "summary.json");
-            }
-            _ => assert!(a == b, "{name} differs"),
-        }
     }
 }
 
@@ -142,28 +83,10 @@ fn forces_over_time_in_four_slices_gives_the_local_studys_files() {
     );
 }
 
-/// A sweep of 2 x 2 points, 3 repetitions each with jitter: 12 runs of a
-/// 12 x 12 cloth for 1.5 s at dt = 1e-4 s.
+/// 12 runs (2 x 2 points, 3 repetitions) of a 12 x 12 cloth for 1.5 s.
 fn sweep(dir: &Path) -> PathBuf {
-    let mut base = telar::cloth::ClothSpec::example();
-    base.grid.nx = 12;
-    base.grid.ny = 12;
-    base.integrator.dt = 1e-4;
-    base.run.duration = 1.5;
-    let spec = serde_json::json!({
-        "version": 1,
-        "name": "sweep",
-        "base": base,
-        "vary": [
-            {"parameter": "damping", "symbol": "c", "values": [0.1, 1.0]},
-            {"parameter": "springs.stiffness", "symbol": "K", "values": [2000, 8000]}
-        ],
-        "repetitions": 3,
-        "jitter": 1e-3,
-        "series": ["kinetic", "mean_separation"],
-        "seed": 5
-    });
     let path = dir.join("sweep.json");
+    let spec = crate::common::study_files::sweep(12, 1.5, 3, 5);
     std::fs::write(&path, spec.to_string()).expect("write the sweep");
     path
 }

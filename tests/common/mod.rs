@@ -3,6 +3,7 @@
 
 pub mod postgres;
 pub mod raw;
+pub mod study_files;
 pub mod ws_raw;
 
 /// Held by every test that measures wall-clock pace or CPU time, or that
@@ -360,6 +361,17 @@ pub fn sigterm_exits_zero_within(child: &mut std::process::Child, limit: std::ti
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     assert_eq!(exit.code(), Some(0), "{exit:?}");
+}
+
+/// POST `body` as JSON to `url`: the status and the JSON answer.
+pub async fn post_json(
+    client: &reqwest::Client,
+    url: String,
+    body: &serde_json::Value,
+) -> (u16, serde_json::Value) {
+    let r = client.post(url).json(body).send().await.expect("post");
+    let status = r.status().as_u16();
+    (status, r.json().await.expect("json"))
 }
 
 /// GET `url` and read its JSON answer.

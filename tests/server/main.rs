@@ -9,6 +9,7 @@ mod common;
 mod auth;
 mod bad_requests;
 mod catalogue;
+mod cluster_studies;
 mod connections;
 mod contract;
 mod controls;

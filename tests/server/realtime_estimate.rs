@@ -26,14 +26,7 @@ async fn delete(client: &reqwest::Client, base: &str, v: &Value) {
 }
 
 async fn create(client: &reqwest::Client, base: &str, body: Value) -> (u16, Value) {
-    let r = client
-        .post(format!("{base}/api/v1/sessions"))
-        .json(&body)
-        .send()
-        .await
-        .expect("post");
-    let status = r.status().as_u16();
-    (status, r.json().await.expect("json"))
+    common::post_json(client, format!("{base}/api/v1/sessions"), &body).await
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -41,14 +41,7 @@ fn long_study() -> Value {
 }
 
 async fn post(client: &reqwest::Client, base: &str, body: Value) -> (u16, Value) {
-    let r = client
-        .post(format!("{base}/api/v1/studies"))
-        .json(&body)
-        .send()
-        .await
-        .expect("post");
-    let status = r.status().as_u16();
-    (status, r.json().await.expect("json"))
+    common::post_json(client, format!("{base}/api/v1/studies"), &body).await
 }
 
 async fn get(client: &reqwest::Client, url: String) -> (u16, Value) {

@@ -262,18 +262,27 @@ class Client:
     # -- studies -----------------------------------------------------------------
 
     def start_study(
-        self, spec_or_name: Mapping[str, Any] | str | os.PathLike[str], *, quick: bool | None = None
+        self,
+        spec_or_name: Mapping[str, Any] | str | os.PathLike[str],
+        *,
+        quick: bool | None = None,
+        placement: str | None = None,
+        slices: int | None = None,
     ) -> Study:
         """Start a study: a built-in by name (``"forces-over-time"``), or a study spec.
 
         A study spec is a mapping, or a path to a JSON file (a ``str`` naming
         an existing file or ending in ``.json``, or a ``PathLike``). ``quick``
-        asks for a built-in's shortened version.
+        asks for a built-in's shortened version. ``placement="cluster"`` runs
+        it as a Kubernetes Job in ``slices`` pods, on a server started for a
+        cluster (else the server refuses it: ``ValidationError``, field
+        ``placement``).
         """
+        extra = drop_none(quick=quick, placement=placement, slices=slices)
         if isinstance(spec_or_name, str) and not (spec_or_name.endswith(".json") or os.path.isfile(spec_or_name)):
-            body: dict[str, Any] = drop_none(builtin=spec_or_name, quick=quick)
+            body: dict[str, Any] = {"builtin": spec_or_name, **extra}
         else:
-            body = drop_none(spec=load_json(spec_or_name), quick=quick)
+            body = {"spec": load_json(spec_or_name), **extra}
         return Study(self, self.request_json("POST", "/api/v1/studies", json=body))
 
     def study(self, study_id: str) -> Study:

@@ -59,6 +59,17 @@ class Study:
         return str(self.view["status"])
 
     @property
+    def placement(self) -> str:
+        """``local`` (this server's threads) or ``cluster`` (a Kubernetes Job)."""
+        return str(self.view.get("placement", "local"))
+
+    @property
+    def cluster(self) -> dict[str, Any] | None:
+        """Its Job (``job``, ``namespace``, ``slices``) when placed on the cluster."""
+        job = self.view.get("cluster")
+        return dict(job) if isinstance(job, Mapping) else None
+
+    @property
     def progress(self) -> Progress:
         """The progress as last fetched."""
         return Progress.from_view(self.view)

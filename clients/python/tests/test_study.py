@@ -6,12 +6,13 @@ from pathlib import Path
 
 import pytest
 
-from telar_client import Client, Finding, NotFoundError, Progress
+from telar_client import Client, Finding, NotFoundError, Progress, ValidationError
 
 
 def test_quick_builtin_study(client: Client, tmp_path: Path) -> None:
     study = client.start_study("forces-over-time", quick=True)
     assert study.id.startswith("st") and study.name == "forces-over-time"
+    assert study.placement == "local" and study.cluster is None
     seen: list[Progress] = []
     study.wait(progress=seen.append, timeout=60)
     assert study.status == "done"
@@ -40,3 +41,13 @@ def test_quick_builtin_study(client: Client, tmp_path: Path) -> None:
     with pytest.raises(NotFoundError) as err:
         client.study(study.id)
     assert err.value.field == "id"
+
+
+def test_a_cluster_placement_on_a_server_without_one_is_refused(client: Client) -> None:
+    with pytest.raises(ValidationError) as err:
+        client.start_study("forces-over-time", quick=True, placement="cluster", slices=2)
+    assert err.value.field == "placement"
+    assert "--cluster-image" in err.value.message
+    with pytest.raises(ValidationError) as err:
+        client.start_study("forces-over-time", quick=True, slices=2)
+    assert err.value.field == "slices"
