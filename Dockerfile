@@ -14,11 +14,12 @@ COPY static static
 COPY assets assets
 # Symbols stay (a panic's backtrace names its functions); line tables go: the image is 28 MB smaller.
 ENV CARGO_PROFILE_RELEASE_STRIP=debuginfo
-# The release profile of Cargo.toml (one codegen unit, thin LTO) unless the
+# The release profile of Cargo.toml (opt-level 3, one codegen unit, thin LTO) unless the
 # build is given others: CI's container check passes quicker ones
 # (scripts/container-check.sh), as it tests the image's behaviour, not its speed.
 ARG CARGO_PROFILE_RELEASE_CODEGEN_UNITS=1
 ARG CARGO_PROFILE_RELEASE_LTO=thin
+ARG CARGO_PROFILE_RELEASE_OPT_LEVEL=3
 RUN cargo build --release --locked
 
 # Runtime: the binary and the API description, a non-root user, /data as a volume.

@@ -17,7 +17,7 @@
 #   - the manifests in deploy/k8s, and the Job a study placed on the cluster gets
 #     (tests/server/expected/cluster-job.json), validate with --strict, no warnings.
 # Settings (environment): IMAGE (localhost/telar:ci), HOST_PORT (18090), QUICK_BUILD
-#   (1: build with 16 codegen units and no LTO, as CI does; default 0), WORK
+#   (1: build at opt-level 1 in 16 codegen units, no LTO, as CI does; default 0), WORK
 #   (a folder for the tools, the venv and the logs; kept between runs).
 # Cold (tools, base images, the release build in the image): several minutes; warm:
 #   a few seconds plus whatever the build must redo.
@@ -103,13 +103,14 @@ cargo fetch --locked -q
 CARGO_REG=${CARGO_HOME:-$HOME/.cargo}/registry
 build_start=$(date +%s)
 # --format docker keeps the HEALTHCHECK (the OCI format drops it).
-# QUICK_BUILD=1 (what .ci/run sets) builds with 16 codegen units and no LTO:
+# QUICK_BUILD=1 (what .ci/run sets) builds at opt-level 1 in 16 codegen units, no LTO:
 # the same code, minutes less on a cold two-core machine, a slower binary.
 # Unset, the image is built with the release profile it ships with.
 quick=()
 if [ "${QUICK_BUILD:-0}" = 1 ]; then
-    quick=(--build-arg CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 --build-arg CARGO_PROFILE_RELEASE_LTO=false)
-    echo "QUICK_BUILD=1: codegen-units 16, no LTO (not the shipped profile)"
+    quick=(--build-arg CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 --build-arg CARGO_PROFILE_RELEASE_LTO=false
+        --build-arg CARGO_PROFILE_RELEASE_OPT_LEVEL=1)
+    echo "QUICK_BUILD=1: opt-level 1, codegen-units 16, no LTO (not the shipped profile)"
 fi
 podman build --format docker --pull=never --network none "${quick[@]}" \
     -v "$CARGO_REG:/usr/local/cargo/registry:O" -t "$IMAGE" . >"$WORK/build.log" 2>&1 \

@@ -250,7 +250,6 @@ pub fn row_springs(
 /// in that order. Adding a zero changes no sum (a sum that starts at +0
 /// never becomes -0).
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
 pub fn grid_springs(x: &Field3, fs: &ForwardStencil, scratch: &mut [f64]) {
     let (nx, ny) = (fs.nx, fs.ny);
     let len = fs.grid_len();
