@@ -90,6 +90,7 @@ async fn follow(p: &Placed<'_>) -> End {
     );
     let mut asked: Option<Instant> = None;
     let mut complete_since: Option<Instant> = None;
+    let mut there = vec![false; file.runs.len()];
     loop {
         if p.progress.cancel.load(Ordering::Relaxed) {
             if p.interrupting.load(Ordering::Acquire) {
@@ -105,7 +106,7 @@ async fn follow(p: &Placed<'_>) -> End {
             }
             return End::Cancelled;
         }
-        let (done, done_steps) = count_done(p.dir, &file, &steps);
+        let (done, done_steps) = count_done(p.dir, &file, &steps, &mut there);
         p.progress.runs_done.store(done, Ordering::Relaxed);
         p.progress.steps_done.store(done_steps, Ordering::Relaxed);
         if done == file.runs.len() {
@@ -191,13 +192,14 @@ async fn call<T>(f: impl Future<Output = Result<T, kube::Error>>) -> Result<T, C
 }
 
 /// The runs finished on the volume (a repeat with the run it repeats),
-/// and their steps.
-fn count_done(dir: &Path, file: &PlanFile, steps: &[u64]) -> (usize, u64) {
-    let there: Vec<bool> = file
-        .runs
-        .iter()
-        .map(|r| r.repeats.is_none() && slices::run_path(dir, r.index).exists())
-        .collect();
+/// and their steps. `there` remembers the runs already seen (a run once
+/// written stays), so each look asks the volume only for the others.
+fn count_done(dir: &Path, file: &PlanFile, steps: &[u64], there: &mut [bool]) -> (usize, u64) {
+    for r in &file.runs {
+        if !there[r.index] && r.repeats.is_none() {
+            there[r.index] = slices::run_path(dir, r.index).exists();
+        }
+    }
     file.runs
         .iter()
         .filter(|r| there[r.repeats.unwrap_or(r.index)])
