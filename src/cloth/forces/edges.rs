@@ -1,89 +1,139 @@
-//! The springs of a triangle mesh: a gather over each vertex's links.
+//! The springs of a triangle mesh: each spring once, from its lower end.
 //!
-//! Every vertex sums the forces of its springs (`mesh::Links`, in the
-//! order of the spring list), each evaluated from that vertex's end: the
-//! spring's arithmetic is done twice, once at each end, where the grid's
-//! stencil kernel does it once and scatters. In exchange no vertex's sum
-//! depends on another's, so ranges of vertices go to threads without
-//! sharing, with no atomics, and the bits do not depend on the split.
-//! The two ends still get exactly opposite forces: from the other end the
-//! difference `d` is exactly `-d` (IEEE subtraction is antisymmetric), so
-//! the length, the factor and the damper's rate are the same bits and the
-//! force is exactly negated; momentum is kept to rounding.
+//! A spring joins a lower-numbered vertex to a higher one; it is a
+//! *forward* link of its lower end and a *backward* link of its higher
+//! end. The vertices go block by block (of [`BLOCK`]) in order. For each
+//! block, slot by slot, every vertex evaluates its forward spring of that
+//! slot (the square root and the division, once per spring) and keeps the
+//! force in a ring of the last `halo + 1` blocks' forces; then every vertex
+//! of the block sums its forward forces in slot order and subtracts the
+//! kept forces of its backward springs in slot order (a far end lies at
+//! most `halo` blocks after its spring's lower end, so they are in the
+//! ring). The two ends get exactly opposite forces (one value, added at one
+//! end and subtracted at the other), so momentum is kept to rounding.
 //!
-//! The links are stored by slot (sliced ELLPACK): for each block of
-//! vertices, slot `s` holds every vertex's `s`-th link, vertex by vertex,
-//! padded with a zero stiffness where a vertex has fewer, the blocks' slots
-//! one after another. A pass over one slot is then one loop over the
-//! block's vertices with the partner's position gathered, which vectorises
-//! (compiled also for AVX-512 and chosen at run time, as the grid's
-//! kernels are; both round every operation the same, so the bits do not
-//! depend on the choice). Each vertex adds its links in slot order, which
-//! is the spring list's order.
+//! Threads take ranges of whole blocks, each first evaluating the `halo`
+//! blocks before its range into its own ring. Each vertex's sum has the
+//! same terms in the same order however the vertices are split: the bits
+//! do not depend on the number of threads, with no atomics, and every
+//! write is to the thread's own vertices and ring. A mesh numbered so that
+//! springs reach far (a large `halo`) only repeats more of that work and
+//! needs a larger ring.
+//!
+//! The links are stored by slot (sliced ELLPACK): for each block, slot
+//! `s` holds every vertex's `s`-th forward (or backward) link, vertex by
+//! vertex, padded where a vertex has fewer, the blocks' slots one after
+//! another. The forces of one slot for a block are one loop with the
+//! partners' positions gathered, which vectorises (compiled also for
+//! AVX-512 and chosen at run time, as the grid's kernels are; both round
+//! every operation the same, so the bits do not depend on the choice).
+
+use std::cell::RefCell;
 
 use rayon::prelude::*;
 
 use crate::cloth::mesh::{Links, Mesh, Springs};
 use crate::cloth::state::Field3;
 
-/// A mesh's springs laid out for the gather, slot by slot.
+/// A mesh's springs laid out for the pass, slot by slot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EdgeSprings {
     n: usize,
+    /// Forward slots per vertex (the most forward links of any vertex).
     slots: usize,
-    /// The partner of vertex `p`'s link in slot `s` at [`entry`] (itself
-    /// in a padding entry; blocks padded to [`BLOCK`] vertices).
+    /// Backward slots per vertex.
+    bslots: usize,
+    /// How many blocks after its lower end a spring's far end can be.
+    halo: usize,
+    /// The partner (a later vertex) of vertex `p`'s forward link in slot
+    /// `s` at [`entry`] (itself in a padding entry; blocks padded to
+    /// [`BLOCK`] vertices).
     other: Vec<u32>,
-    /// The spring of each entry (`u32::MAX` in padding).
+    /// The spring of each forward entry (`u32::MAX` in padding).
     spring: Vec<u32>,
-    /// Stiffness of each entry, N/m (0 in padding).
+    /// Stiffness of each forward entry, N/m (0 in padding).
     k: Vec<f64>,
-    /// Rest length of each entry, m (1 in padding).
+    /// Rest length of each forward entry, m (1 in padding).
     rest: Vec<f64>,
-    /// Vertices per task.
+    /// For vertex `q`'s backward link in slot `s` at [`entry`], where the
+    /// ring keeps the spring's force on its lower end; in padding, the
+    /// ring's last place, always zero.
+    back: Vec<u32>,
+    /// Vertices per task (whole blocks).
     chunk: usize,
     /// The spring list (for the implicit step's Jacobian).
     pub list: Springs,
+}
+
+thread_local! {
+    /// Each thread's ring of kept forces, reused from step to step.
+    static RING: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
 impl EdgeSprings {
     /// The springs of `mesh` (a triangle mesh), `chunk` vertices per task.
     pub fn new(mesh: &Mesh, links: &Links, chunk: usize) -> Self {
         let n = links.start.len().saturating_sub(1);
-        let slots = (0..n)
-            .map(|p| (links.start[p + 1] - links.start[p]) as usize)
-            .max()
-            .unwrap_or(0);
+        let of = |p: usize| links.start[p] as usize..links.start[p + 1] as usize;
+        let forward = |p: usize| of(p).filter(move |&e| links.other[e] as usize > p);
+        let backward = |p: usize| of(p).filter(move |&e| (links.other[e] as usize) < p);
+        let slots = (0..n).map(|p| forward(p).count()).max().unwrap_or(0);
+        let bslots = (0..n).map(|p| backward(p).count()).max().unwrap_or(0);
         let sp = &mesh.springs;
-        let len = n.div_ceil(BLOCK) * slots * BLOCK;
-        let mut other = vec![0; len];
+        let blocks = n.div_ceil(BLOCK);
+        let len = blocks * slots * BLOCK;
+        let mut other: Vec<u32> = (0..len).map(|at| vertex_of(slots, at) as u32).collect();
         let mut spring = vec![u32::MAX; len];
         let mut k = vec![0.0; len];
         let mut rest = vec![1.0; len];
+        let mut halo = 0;
+        // Each spring's lower end and forward slot.
+        let mut lower = vec![(0, 0); sp.len()];
         for p in 0..n {
-            let (e0, e1) = (links.start[p] as usize, links.start[p + 1] as usize);
-            for s in e1 - e0..slots {
-                other[entry(slots, p, s)] = p as u32;
-            }
-            for (s, e) in (e0..e1).enumerate() {
+            for (s, e) in forward(p).enumerate() {
                 let at = entry(slots, p, s);
                 let sid = links.spring[e] as usize;
                 other[at] = links.other[e];
                 spring[at] = links.spring[e];
                 k[at] = sp.k[sid];
                 rest[at] = sp.rest[sid];
+                lower[sid] = (p, s);
+                halo = halo.max(links.other[e] as usize / BLOCK - p / BLOCK);
+            }
+        }
+        let ring = (halo + 1).min(blocks.max(1));
+        let zero = ring * slots * BLOCK;
+        let mut back = vec![zero as u32; blocks * bslots * BLOCK];
+        for q in 0..n {
+            for (s, e) in backward(q).enumerate() {
+                let (p, sp) = lower[links.spring[e] as usize];
+                let at = (((p / BLOCK) % ring) * slots + sp) * BLOCK + p % BLOCK;
+                back[entry(bslots, q, s)] = at as u32;
             }
         }
         Self {
             n,
             slots,
+            bslots,
+            halo,
             other,
             spring,
             k,
             rest,
+            back,
             chunk: chunk.max(1).div_ceil(BLOCK) * BLOCK,
             list: sp.clone(),
         }
+    }
+
+    /// The scratch [`Self::gather`] needs: the forces, `3 n`.
+    pub fn scratch_len(&self) -> usize {
+        3 * self.n
+    }
+
+    /// Blocks in the ring of kept forces.
+    fn ring_blocks(&self) -> usize {
+        (self.halo + 1).min(self.n.div_ceil(BLOCK).max(1))
     }
 
     /// Every vertex's spring force at `x` into `out` (`3 n`: x, y, z of all
@@ -97,8 +147,6 @@ impl EdgeSprings {
         out: &mut [f64],
     ) {
         let n = self.n;
-        let pos = x.row(0);
-        let vel = damper.map(|(kd, v)| (kd, v.row(0)));
         let (ox, rest) = out[..3 * n].split_at_mut(n);
         let (oy, oz) = rest.split_at_mut(n);
         let c = self.chunk;
@@ -107,49 +155,129 @@ impl EdgeSprings {
             .zip(oz.par_chunks_mut(c))
             .enumerate()
             .for_each(|(t, ((fx, fy), fz))| {
-                fx.fill(0.0);
-                fy.fill(0.0);
-                fz.fill(0.0);
-                let mut partner = [[0.0; BLOCK]; 3];
-                // Blocks of vertices, each through every slot in order: a
-                // vertex adds its links in slot order.
-                for b0 in (0..fx.len()).step_by(BLOCK) {
-                    let b1 = (b0 + BLOCK).min(fx.len());
-                    let p0 = t * c + b0;
-                    for s in 0..self.slots {
-                        let at0 = entry(self.slots, p0, s);
-                        let at = at0..at0 + (b1 - b0);
-                        let slot = Slot {
-                            other: &self.other[at.clone()],
-                            k: &self.k[at.clone()],
-                            rest: &self.rest[at.clone()],
-                        };
-                        let out = [&mut fx[b0..b1], &mut fy[b0..b1], &mut fz[b0..b1]];
-                        if vel.is_none() && alive.is_empty() {
-                            let len = b1 - b0;
-                            gather_partners(pos, slot.other, &mut partner);
-                            let own = [
-                                &pos[0][p0..p0 + len],
-                                &pos[1][p0..p0 + len],
-                                &pos[2][p0..p0 + len],
-                            ];
-                            let [qx, qy, qz] = &partner;
-                            slot_pass(
-                                own,
-                                [&qx[..len], &qy[..len], &qz[..len]],
-                                [slot.k, slot.rest],
-                                out,
-                            );
-                        } else {
-                            slot_pass_general(p0, pos, vel, &slot, &self.spring[at], alive, out);
-                        }
-                    }
-                }
+                RING.with_borrow_mut(|ring| {
+                    self.task(t * c, x, damper, alive, ring, [fx, fy, fz]);
+                });
             });
+    }
+
+    /// The forces of vertices `a..a + f.len()` into `f`, with `ring` as
+    /// this thread's ring.
+    fn task(
+        &self,
+        a: usize,
+        x: &Field3,
+        damper: Option<(f64, &Field3)>,
+        alive: &[bool],
+        ring: &mut Vec<f64>,
+        f: [&mut [f64]; 3],
+    ) {
+        let [fx, fy, fz] = f;
+        let (n, slots) = (self.n, self.slots);
+        let pos = x.row(0);
+        let vel = damper.map(|(kd, v)| (kd, v.row(0)));
+        let fast = vel.is_none() && alive.is_empty();
+        let blocks = self.ring_blocks();
+        let places = blocks * slots * BLOCK + 1;
+        ring.resize(3 * places, 0.0);
+        let (rx, rest) = ring.split_at_mut(places);
+        let (ry, rz) = rest.split_at_mut(places);
+        for r in [&mut *rx, &mut *ry, &mut *rz] {
+            r[places - 1] = 0.0;
+        }
+        let mut partner = [[0.0; BLOCK]; 3];
+        let b = a + fx.len();
+        for blk in (a / BLOCK).saturating_sub(self.halo)..b.div_ceil(BLOCK) {
+            let p0 = blk * BLOCK;
+            let len = BLOCK.min(n - p0);
+            let base = (blk % blocks) * slots * BLOCK;
+            for s in 0..slots {
+                let at0 = entry(slots, p0, s);
+                let at = at0..at0 + len;
+                let slot = Slot {
+                    other: &self.other[at.clone()],
+                    k: &self.k[at.clone()],
+                    rest: &self.rest[at.clone()],
+                };
+                let o = base + s * BLOCK..base + s * BLOCK + len;
+                let g = [&mut rx[o.clone()], &mut ry[o.clone()], &mut rz[o]];
+                if fast {
+                    gather_partners(pos, slot.other, &mut partner);
+                    let here = [
+                        &pos[0][p0..p0 + len],
+                        &pos[1][p0..p0 + len],
+                        &pos[2][p0..p0 + len],
+                    ];
+                    let [qx, qy, qz] = &partner;
+                    slot_pass(
+                        here,
+                        [&qx[..len], &qy[..len], &qz[..len]],
+                        [slot.k, slot.rest],
+                        g,
+                    );
+                } else {
+                    slot_pass_general(p0, pos, vel, &slot, &self.spring[at], alive, g);
+                }
+            }
+            if p0 < a {
+                continue;
+            }
+            let o = p0 - a..p0 - a + len;
+            let (fx, fy, fz) = (&mut fx[o.clone()], &mut fy[o.clone()], &mut fz[o]);
+            fx.fill(0.0);
+            fy.fill(0.0);
+            fz.fill(0.0);
+            for s in 0..slots {
+                let o = base + s * BLOCK..base + s * BLOCK + len;
+                add(fx, &rx[o.clone()]);
+                add(fy, &ry[o.clone()]);
+                add(fz, &rz[o]);
+            }
+            let at0 = entry(self.bslots, p0, 0);
+            let back = &self.back[at0..at0 + self.bslots * BLOCK];
+            take_kept(back, [&*rx, &*ry, &*rz], [fx, fy, fz]);
+        }
     }
 }
 
-/// Vertices per block of the gather: the partners' positions of one slot
+/// `f += g`, element by element.
+fn add(f: &mut [f64], g: &[f64]) {
+    for (a, b) in f.iter_mut().zip(g) {
+        *a += b;
+    }
+}
+
+/// Each vertex of a block takes, slot by slot, the kept forces of its
+/// backward links: `back` is the block's backward entries (every slot's
+/// [`BLOCK`] places, each naming a place of the ring; the zero place in
+/// padding). A vertex's sum stays in a register over its slots.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
+fn take_kept(back: &[u32], kept: [&[f64]; 3], f: [&mut [f64]; 3]) {
+    let [gx, gy, gz] = kept;
+    let [fx, fy, fz] = f;
+    let len = fx.len().min(BLOCK);
+    let n = gx.len();
+    if n == 0 || gy.len() != n || gz.len() != n {
+        return;
+    }
+    let last = n - 1;
+    let (fy, fz) = (&mut fy[..len], &mut fz[..len]);
+    for m in 0..len {
+        let (mut sx, mut sy, mut sz) = (fx[m], fy[m], fz[m]);
+        for e in back.iter().skip(m).step_by(BLOCK) {
+            // In range by construction; the clamp tells the compiler so.
+            let e = (*e as usize).min(last);
+            sx -= gx[e];
+            sy -= gy[e];
+            sz -= gz[e];
+        }
+        fx[m] = sx;
+        fy[m] = sy;
+        fz[m] = sz;
+    }
+}
+
+/// Vertices per block of the passes: the partners' positions of one slot
 /// for a block stay in the L1 cache.
 const BLOCK: usize = 256;
 
@@ -158,6 +286,11 @@ const BLOCK: usize = 256;
 /// pass reads one contiguous stream.
 fn entry(slots: usize, p: usize, s: usize) -> usize {
     ((p / BLOCK) * slots + s) * BLOCK + p % BLOCK
+}
+
+/// The vertex whose link is stored at `at` (the inverse of [`entry`]).
+fn vertex_of(slots: usize, at: usize) -> usize {
+    (at / (slots * BLOCK)) * BLOCK + at % BLOCK
 }
 
 /// The positions of the partners `other` (at most [`BLOCK`]) into `out`.
@@ -179,39 +312,41 @@ fn gather_partners(pos: [&[f64]; 3], other: &[u32], out: &mut [[f64; BLOCK]; 3])
     }
 }
 
-/// One slot's entries for a range of vertices.
+/// One slot's forward entries for a range of vertices.
 struct Slot<'a> {
     other: &'a [u32],
     k: &'a [f64],
     rest: &'a [f64],
 }
 
-/// Add one slot's spring forces (no dampers, nothing broken) to a block
-/// of vertices at `own`, whose partners in this slot are at `partner`
-/// (gathered): contiguous loads only, so the loop vectorises.
+/// One slot's spring forces on the lower ends (no dampers, nothing
+/// broken) for a block of vertices at `own`, whose partners in this slot
+/// are at `partner` (gathered), into `g`. Contiguous loads only, so the
+/// loop vectorises.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
-fn slot_pass(own: [&[f64]; 3], partner: [&[f64]; 3], slot: [&[f64]; 2], f: [&mut [f64]; 3]) {
-    let [fx, fy, fz] = f;
-    let len = fx.len();
+fn slot_pass(own: [&[f64]; 3], partner: [&[f64]; 3], slot: [&[f64]; 2], g: [&mut [f64]; 3]) {
+    let [gx, gy, gz] = g;
+    let len = gx.len();
     let (px, py, pz) = (&own[0][..len], &own[1][..len], &own[2][..len]);
     let (qx, qy, qz) = (&partner[0][..len], &partner[1][..len], &partner[2][..len]);
     let (k, rest) = (&slot[0][..len], &slot[1][..len]);
-    let (fy, fz) = (&mut fy[..len], &mut fz[..len]);
+    let (gy, gz) = (&mut gy[..len], &mut gz[..len]);
     for m in 0..len {
         let dx = qx[m] - px[m];
         let dy = qy[m] - py[m];
         let dz = qz[m] - pz[m];
         let l = (dx * dx + dy * dy + dz * dz).sqrt();
-        let g = k[m] * (l - rest[m]) / l;
+        let f = k[m] * (l - rest[m]) / l;
         // Padding (k = 0) is its own vertex: 0/0 there, masked to 0.
-        let s = if k[m] != 0.0 { g } else { 0.0 };
-        fx[m] += s * dx;
-        fy[m] += s * dy;
-        fz[m] += s * dz;
+        let s = if k[m] != 0.0 { f } else { 0.0 };
+        gx[m] = s * dx;
+        gy[m] = s * dy;
+        gz[m] = s * dz;
     }
 }
 
-/// [`slot_pass`] with the dampers (when `vel` is given) and broken springs.
+/// [`slot_pass`] with the dampers (when `vel` is given) and broken springs
+/// (a zero force).
 fn slot_pass_general(
     p0: usize,
     pos: [&[f64]; 3],
@@ -219,13 +354,16 @@ fn slot_pass_general(
     slot: &Slot<'_>,
     spring: &[u32],
     alive: &[bool],
-    f: [&mut [f64]; 3],
+    g: [&mut [f64]; 3],
 ) {
     let [xs, ys, zs] = pos;
-    let [fx, fy, fz] = f;
-    for m in 0..fx.len() {
+    let [gx, gy, gz] = g;
+    for m in 0..gx.len() {
         let live = slot.k[m] != 0.0 && (alive.is_empty() || alive[spring[m] as usize]);
         if !live {
+            gx[m] = 0.0;
+            gy[m] = 0.0;
+            gz[m] = 0.0;
             continue;
         }
         let (p, q) = (p0 + m, slot.other[m] as usize);
@@ -239,8 +377,130 @@ fn slot_pass_general(
             let rate = (vx[q] - vx[p]) * dx + (vy[q] - vy[p]) * dy + (vz[q] - vz[p]) * dz;
             s += kd * rate / l2;
         }
-        fx[m] += s * dx;
-        fy[m] += s * dy;
-        fz[m] += s * dz;
+        gx[m] = s * dx;
+        gy[m] = s * dy;
+        gz[m] = s * dz;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+
+    use super::*;
+    use crate::cloth::Params;
+    use crate::cloth::mesh::grid_as_mesh;
+    use crate::cloth::spec::ClothSpec;
+
+    #[test]
+    fn entries_and_vertices_are_inverse() {
+        for slots in [1, 3, 6] {
+            for p in [0, 1, 255, 256, 700] {
+                for s in 0..slots {
+                    assert_eq!(vertex_of(slots, entry(slots, p, s)), p);
+                }
+            }
+        }
+    }
+
+    /// A 72 x 72 grid as a mesh, its vertices renumbered `p -> 7919 p mod
+    /// n` so that springs reach across the whole numbering, and a wavy,
+    /// stretched position of it with some velocity.
+    fn scrambled() -> (Mesh, Field3, Field3) {
+        let mut spec = ClothSpec::example();
+        (spec.grid.nx, spec.grid.ny) = (72, 72);
+        let mut spec = grid_as_mesh(&spec).expect("a valid grid");
+        let mesh = spec.mesh.as_mut().expect("a mesh");
+        let vertices = mesh.vertices.take().expect("vertices");
+        let n = vertices.len();
+        let to = |p: u32| (p as usize * 7919 % n) as u32;
+        let mut renumbered = vec![[0.0; 3]; n];
+        for (p, v) in vertices.iter().enumerate() {
+            renumbered[to(p as u32) as usize] = *v;
+        }
+        mesh.vertices = Some(renumbered);
+        for t in mesh.triangles.as_mut().expect("triangles") {
+            *t = t.map(to);
+        }
+        let pairs = mesh.springs.as_mut().expect("springs");
+        for list in [&mut pairs.structural, &mut pairs.shear, &mut pairs.bend] {
+            for pair in list.iter_mut() {
+                *pair = pair.map(to);
+            }
+        }
+        spec.pins.vertices = spec.pins.vertices.iter().map(|&p| to(p)).collect();
+        let mesh = Mesh::new(&Params::from_spec(&spec).expect("a valid spec"));
+        let (mut x, mut v) = (mesh.x0.clone(), Field3::zeros(n, 1));
+        for p in 0..n {
+            let r = x.get(p);
+            let w = Vector3::new(1.01 * r.x, r.y + 0.02 * (7.0 * r.x).sin(), 0.98 * r.z);
+            x.set(p, w);
+            v.set(p, Vector3::new((3.0 * r.z).cos(), 0.1, (5.0 * r.x).sin()));
+        }
+        (mesh, x, v)
+    }
+
+    /// Every vertex's force straight from the spring list.
+    fn by_the_list(sp: &Springs, x: &Field3, v: &Field3, kd: f64, alive: &[bool]) -> Vec<f64> {
+        let n = x.nx();
+        let mut f = vec![0.0; 3 * n];
+        for s in 0..sp.len() {
+            if !alive.is_empty() && !alive[s] {
+                continue;
+            }
+            let (a, b) = (sp.a[s] as usize, sp.b[s] as usize);
+            let d = x.get(b) - x.get(a);
+            let l = d.norm();
+            let rate = (v.get(b) - v.get(a)).dot(&d);
+            let g = d * (sp.k[s] * (l - sp.rest[s]) / l + kd * rate / (l * l));
+            for c in 0..3 {
+                f[c * n + a] += g[c];
+                f[c * n + b] -= g[c];
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn far_reaching_numbering_gives_the_same_bits_on_any_split_and_the_right_forces() {
+        let (mesh, x, v) = scrambled();
+        let links = mesh.links.as_ref().expect("a mesh has links");
+        let n = x.nx();
+        let whole = EdgeSprings::new(&mesh, links, n);
+        assert!(
+            whole.halo > 10,
+            "the numbering reaches far: {} blocks",
+            whole.halo
+        );
+        let mut alive = vec![true; mesh.springs.len()];
+        for s in (0..alive.len()).step_by(7) {
+            alive[s] = false;
+        }
+        for (kd, alive) in [(0.0, &[][..]), (0.5, &alive[..])] {
+            let damper = (kd > 0.0).then_some((kd, &v));
+            let mut one = vec![0.0; whole.scratch_len()];
+            whole.gather(&x, damper, alive, &mut one);
+            for chunk in [BLOCK, 3 * BLOCK, 1000] {
+                let split = EdgeSprings::new(&mesh, links, chunk);
+                let mut many = vec![1.0; split.scratch_len()];
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(2)
+                    .build()
+                    .expect("a pool")
+                    .install(|| split.gather(&x, damper, alive, &mut many));
+                let bits = |f: &[f64]| f.iter().map(|g| g.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&one), bits(&many), "chunks of {chunk}, kd {kd}");
+            }
+            let want = by_the_list(&mesh.springs, &x, &v, kd, alive);
+            let scale = want.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+            let worst = one
+                .iter()
+                .zip(&want)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                scale > 1.0 && worst < 1e-12 * scale,
+                "{worst:e} of {scale:e} N"
+            );
+        }
     }
 }

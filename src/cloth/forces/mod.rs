@@ -107,8 +107,14 @@ impl ForceModel {
         } else {
             Vec::new()
         };
-        let blocks = mesh.ny.div_ceil(split.rows);
-        let scratch = vec![0.0; blocks * forward.scratch_len()];
+        let edges = mesh
+            .links
+            .as_ref()
+            .map(|l| edges::EdgeSprings::new(mesh, l, split.elems.div_ceil(3)));
+        let scratch = match &edges {
+            Some(e) => vec![0.0; e.scratch_len()],
+            None => vec![0.0; mesh.ny.div_ceil(split.rows) * forward.scratch_len()],
+        };
         let mut model = ForceModel {
             mass: p.mass,
             inv_mass,
@@ -136,10 +142,7 @@ impl ForceModel {
             torn: Vec::new(),
             alive: Vec::new(),
             topology_generation: 0,
-            edges: mesh
-                .links
-                .as_ref()
-                .map(|l| edges::EdgeSprings::new(mesh, l, split.elems.div_ceil(3))),
+            edges,
         };
         if model.forward.small() {
             model.grid_inv = vec![0.0; 3 * mesh.particles()];
@@ -492,7 +495,10 @@ impl ForceModel {
 
     /// Scratch length of one block.
     pub fn block_scratch_len(&self) -> usize {
-        self.forward.scratch_len()
+        match &self.edges {
+            Some(e) => e.scratch_len(),
+            None => self.forward.scratch_len(),
+        }
     }
 
     /// Accelerations of every particle at `(x, v)` into `a` (on small
