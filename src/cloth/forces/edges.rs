@@ -67,7 +67,7 @@ pub struct EdgeSprings {
 
 thread_local! {
     /// Each thread's ring of kept forces, reused from step to step.
-    static RING: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    static RING: RefCell<Vec<[f64; 4]>> = const { RefCell::new(Vec::new()) };
 }
 
 impl EdgeSprings {
@@ -169,7 +169,7 @@ impl EdgeSprings {
         x: &Field3,
         damper: Option<(f64, &Field3)>,
         alive: &[bool],
-        ring: &mut Vec<f64>,
+        ring: &mut Vec<[f64; 4]>,
         f: [&mut [f64]; 3],
     ) {
         let [fx, fy, fz] = f;
@@ -179,12 +179,8 @@ impl EdgeSprings {
         let fast = vel.is_none() && alive.is_empty();
         let blocks = self.ring_blocks();
         let places = blocks * slots * BLOCK + 1;
-        ring.resize(3 * places, 0.0);
-        let (rx, rest) = ring.split_at_mut(places);
-        let (ry, rz) = rest.split_at_mut(places);
-        for r in [&mut *rx, &mut *ry, &mut *rz] {
-            r[places - 1] = 0.0;
-        }
+        ring.resize(places, [0.0; 4]);
+        ring[places - 1] = [0.0; 4];
         let mut partner = [[0.0; BLOCK]; 3];
         let b = a + fx.len();
         for blk in (a / BLOCK).saturating_sub(self.halo)..b.div_ceil(BLOCK) {
@@ -200,7 +196,7 @@ impl EdgeSprings {
                     rest: &self.rest[at.clone()],
                 };
                 let o = base + s * BLOCK..base + s * BLOCK + len;
-                let g = [&mut rx[o.clone()], &mut ry[o.clone()], &mut rz[o]];
+                let g = &mut ring[o];
                 if fast {
                     gather_partners(pos, slot.other, &mut partner);
                     let here = [
@@ -224,56 +220,45 @@ impl EdgeSprings {
             }
             let o = p0 - a..p0 - a + len;
             let (fx, fy, fz) = (&mut fx[o.clone()], &mut fy[o.clone()], &mut fz[o]);
-            fx.fill(0.0);
-            fy.fill(0.0);
-            fz.fill(0.0);
-            for s in 0..slots {
-                let o = base + s * BLOCK..base + s * BLOCK + len;
-                add(fx, &rx[o.clone()]);
-                add(fy, &ry[o.clone()]);
-                add(fz, &rz[o]);
-            }
             let at0 = entry(self.bslots, p0, 0);
             let back = &self.back[at0..at0 + self.bslots * BLOCK];
-            take_kept(back, [&*rx, &*ry, &*rz], [fx, fy, fz]);
+            let fwd = &ring[base..base + slots * BLOCK];
+            sum_block(fwd, back, ring, [fx, fy, fz]);
         }
     }
 }
 
-/// `f += g`, element by element.
-fn add(f: &mut [f64], g: &[f64]) {
-    for (a, b) in f.iter_mut().zip(g) {
-        *a += b;
-    }
-}
-
-/// Each vertex of a block takes, slot by slot, the kept forces of its
-/// backward links: `back` is the block's backward entries (every slot's
-/// [`BLOCK`] places, each naming a place of the ring; the zero place in
-/// padding). A vertex's sum stays in a register over its slots.
+/// Each vertex of a block sums its forward forces `fwd` (the block's
+/// slots of the ring, each [`BLOCK`] places) in slot order, then takes,
+/// slot by slot, the kept forces of its backward links: `back` is the
+/// block's backward entries (every slot's [`BLOCK`] places, each naming a
+/// place of `ring`; the zero place in padding). A kept force is `[x, y,
+/// z, 0]`, one vector load; a vertex's sum stays in a register.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
-fn take_kept(back: &[u32], kept: [&[f64]; 3], f: [&mut [f64]; 3]) {
-    let [gx, gy, gz] = kept;
+fn sum_block(fwd: &[[f64; 4]], back: &[u32], ring: &[[f64; 4]], f: [&mut [f64]; 3]) {
     let [fx, fy, fz] = f;
     let len = fx.len().min(BLOCK);
-    let n = gx.len();
-    if n == 0 || gy.len() != n || gz.len() != n {
+    let Some(last) = ring.len().checked_sub(1) else {
         return;
-    }
-    let last = n - 1;
+    };
     let (fy, fz) = (&mut fy[..len], &mut fz[..len]);
     for m in 0..len {
-        let (mut sx, mut sy, mut sz) = (fx[m], fy[m], fz[m]);
+        let mut acc = [0.0f64; 4];
+        for g in fwd.iter().skip(m).step_by(BLOCK) {
+            for c in 0..4 {
+                acc[c] += g[c];
+            }
+        }
         for e in back.iter().skip(m).step_by(BLOCK) {
             // In range by construction; the clamp tells the compiler so.
-            let e = (*e as usize).min(last);
-            sx -= gx[e];
-            sy -= gy[e];
-            sz -= gz[e];
+            let g = &ring[(*e as usize).min(last)];
+            for c in 0..4 {
+                acc[c] -= g[c];
+            }
         }
-        fx[m] = sx;
-        fy[m] = sy;
-        fz[m] = sz;
+        fx[m] = acc[0];
+        fy[m] = acc[1];
+        fz[m] = acc[2];
     }
 }
 
@@ -324,13 +309,11 @@ struct Slot<'a> {
 /// are at `partner` (gathered), into `g`. Contiguous loads only, so the
 /// loop vectorises.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
-fn slot_pass(own: [&[f64]; 3], partner: [&[f64]; 3], slot: [&[f64]; 2], g: [&mut [f64]; 3]) {
-    let [gx, gy, gz] = g;
-    let len = gx.len();
+fn slot_pass(own: [&[f64]; 3], partner: [&[f64]; 3], slot: [&[f64]; 2], g: &mut [[f64; 4]]) {
+    let len = g.len();
     let (px, py, pz) = (&own[0][..len], &own[1][..len], &own[2][..len]);
     let (qx, qy, qz) = (&partner[0][..len], &partner[1][..len], &partner[2][..len]);
     let (k, rest) = (&slot[0][..len], &slot[1][..len]);
-    let (gy, gz) = (&mut gy[..len], &mut gz[..len]);
     for m in 0..len {
         let dx = qx[m] - px[m];
         let dy = qy[m] - py[m];
@@ -339,9 +322,7 @@ fn slot_pass(own: [&[f64]; 3], partner: [&[f64]; 3], slot: [&[f64]; 2], g: [&mut
         let f = k[m] * (l - rest[m]) / l;
         // Padding (k = 0) is its own vertex: 0/0 there, masked to 0.
         let s = if k[m] != 0.0 { f } else { 0.0 };
-        gx[m] = s * dx;
-        gy[m] = s * dy;
-        gz[m] = s * dz;
+        g[m] = [s * dx, s * dy, s * dz, 0.0];
     }
 }
 
@@ -354,16 +335,13 @@ fn slot_pass_general(
     slot: &Slot<'_>,
     spring: &[u32],
     alive: &[bool],
-    g: [&mut [f64]; 3],
+    g: &mut [[f64; 4]],
 ) {
     let [xs, ys, zs] = pos;
-    let [gx, gy, gz] = g;
-    for m in 0..gx.len() {
+    for m in 0..g.len() {
         let live = slot.k[m] != 0.0 && (alive.is_empty() || alive[spring[m] as usize]);
         if !live {
-            gx[m] = 0.0;
-            gy[m] = 0.0;
-            gz[m] = 0.0;
+            g[m] = [0.0; 4];
             continue;
         }
         let (p, q) = (p0 + m, slot.other[m] as usize);
@@ -377,9 +355,7 @@ fn slot_pass_general(
             let rate = (vx[q] - vx[p]) * dx + (vy[q] - vy[p]) * dy + (vz[q] - vz[p]) * dz;
             s += kd * rate / l2;
         }
-        gx[m] = s * dx;
-        gy[m] = s * dy;
-        gz[m] = s * dz;
+        g[m] = [s * dx, s * dy, s * dz, 0.0];
     }
 }
 
