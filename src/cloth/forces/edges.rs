@@ -16,9 +16,9 @@
 //! blocks before its range into its own ring. Each vertex's sum has the
 //! same terms in the same order however the vertices are split: the bits
 //! do not depend on the number of threads, with no atomics, and every
-//! write is to the thread's own vertices and ring. A mesh numbered so that
-//! springs reach far (a large `halo`) only repeats more of that work and
-//! needs a larger ring.
+//! write is to the task's own vertices and ring. A mesh numbered so that
+//! springs reach far back gets tasks at least that long (fewer tasks;
+//! one where a spring joins its first and last blocks).
 //!
 //! The links are stored by slot (sliced ELLPACK): for each block, slot
 //! `s` holds every vertex's `s`-th forward (or backward) link, vertex by
@@ -27,8 +27,6 @@
 //! partners' positions gathered, which vectorises (compiled also for
 //! AVX-512 and chosen at run time, as the grid's kernels are; both round
 //! every operation the same, so the bits do not depend on the choice).
-
-use std::cell::RefCell;
 
 use rayon::prelude::*;
 
@@ -63,11 +61,6 @@ pub struct EdgeSprings {
     chunk: usize,
     /// The spring list (for the implicit step's Jacobian).
     pub list: Springs,
-}
-
-thread_local! {
-    /// Each thread's ring of kept forces, reused from step to step.
-    static RING: RefCell<Vec<[f64; 4]>> = const { RefCell::new(Vec::new()) };
 }
 
 impl EdgeSprings {
@@ -121,14 +114,26 @@ impl EdgeSprings {
             k,
             rest,
             back,
-            chunk: chunk.max(1).div_ceil(BLOCK) * BLOCK,
+            chunk: task_len(chunk, halo),
             list: sp.clone(),
         }
     }
 
-    /// The scratch [`Self::gather`] needs: the forces, `3 n`.
+    /// The scratch [`Self::gather`] needs: the forces, `3 n`, and each
+    /// task's ring (4 values a place).
     pub fn scratch_len(&self) -> usize {
-        3 * self.n
+        3 * self.n + 4 * self.tasks() * self.ring_places()
+    }
+
+    /// Tasks of a pass.
+    fn tasks(&self) -> usize {
+        self.n.div_ceil(self.chunk)
+    }
+
+    /// Places in a task's ring: each block's forward entries, and the
+    /// zero place.
+    fn ring_places(&self) -> usize {
+        self.ring_blocks() * self.slots * BLOCK + 1
     }
 
     /// Blocks in the ring of kept forces.
@@ -147,17 +152,18 @@ impl EdgeSprings {
         out: &mut [f64],
     ) {
         let n = self.n;
-        let (ox, rest) = out[..3 * n].split_at_mut(n);
+        let (out, rings) = out[..self.scratch_len()].split_at_mut(3 * n);
+        let (ox, rest) = out.split_at_mut(n);
         let (oy, oz) = rest.split_at_mut(n);
+        let rings = rings.as_chunks_mut::<4>().0;
         let c = self.chunk;
         ox.par_chunks_mut(c)
             .zip(oy.par_chunks_mut(c))
             .zip(oz.par_chunks_mut(c))
+            .zip(rings.par_chunks_mut(self.ring_places()))
             .enumerate()
-            .for_each(|(t, ((fx, fy), fz))| {
-                RING.with_borrow_mut(|ring| {
-                    self.task(t * c, x, damper, alive, ring, [fx, fy, fz]);
-                });
+            .for_each(|(t, (((fx, fy), fz), ring))| {
+                self.task(t * c, x, damper, alive, ring, [fx, fy, fz]);
             });
     }
 
@@ -169,7 +175,7 @@ impl EdgeSprings {
         x: &Field3,
         damper: Option<(f64, &Field3)>,
         alive: &[bool],
-        ring: &mut Vec<[f64; 4]>,
+        ring: &mut [[f64; 4]],
         f: [&mut [f64]; 3],
     ) {
         let [fx, fy, fz] = f;
@@ -178,8 +184,7 @@ impl EdgeSprings {
         let vel = damper.map(|(kd, v)| (kd, v.row(0)));
         let fast = vel.is_none() && alive.is_empty();
         let blocks = self.ring_blocks();
-        let places = blocks * slots * BLOCK + 1;
-        ring.resize(places, [0.0; 4]);
+        let places = self.ring_places();
         ring[places - 1] = [0.0; 4];
         let mut partner = [[0.0; BLOCK]; 3];
         let b = a + fx.len();
@@ -265,6 +270,14 @@ fn sum_block(fwd: &[[f64; 4]], back: &[u32], ring: &[[f64; 4]], f: [&mut [f64]; 
 /// Vertices per block of the passes: the partners' positions of one slot
 /// for a block stay in the L1 cache.
 const BLOCK: usize = 256;
+
+/// Vertices per task, whole blocks: about `chunk`, but at least `halo`
+/// blocks, so that a task redoes at most as much as its own work before
+/// it and the tasks' rings together hold at most about twice the forward
+/// entries.
+fn task_len(chunk: usize, halo: usize) -> usize {
+    chunk.max(1).div_ceil(BLOCK).max(halo) * BLOCK
+}
 
 /// Where vertex `p`'s link in slot `s` is stored: block by block (of
 /// [`BLOCK`] vertices), and in a block slot by slot, so that a block's
@@ -379,17 +392,17 @@ mod tests {
         }
     }
 
-    /// A 72 x 72 grid as a mesh, its vertices renumbered `p -> 7919 p mod
-    /// n` so that springs reach across the whole numbering, and a wavy,
-    /// stretched position of it with some velocity.
-    fn scrambled() -> (Mesh, Field3, Field3) {
+    /// A 72 x 72 grid as a mesh, its vertices renumbered by `to` (given
+    /// the number of vertices), and a wavy, stretched position of it with
+    /// some velocity.
+    fn renumbered(to: fn(u32, usize) -> u32) -> (Mesh, Field3, Field3) {
         let mut spec = ClothSpec::example();
         (spec.grid.nx, spec.grid.ny) = (72, 72);
         let mut spec = grid_as_mesh(&spec).expect("a valid grid");
         let mesh = spec.mesh.as_mut().expect("a mesh");
         let vertices = mesh.vertices.take().expect("vertices");
         let n = vertices.len();
-        let to = |p: u32| (p as usize * 7919 % n) as u32;
+        let to = |p: u32| to(p, n);
         let mut renumbered = vec![[0.0; 3]; n];
         for (p, v) in vertices.iter().enumerate() {
             renumbered[to(p as u32) as usize] = *v;
@@ -437,37 +450,83 @@ mod tests {
         f
     }
 
+    /// Reversed in runs of 700: springs reach back up to about four
+    /// blocks, and tasks of eight or more blocks still split.
+    fn reversed_in_runs(p: u32, n: usize) -> u32 {
+        let (run, p) = (700, p as usize);
+        let start = p / run * run;
+        let end = (start + run).min(n);
+        (start + end - 1 - p) as u32
+    }
+
+    /// Springs reach across the whole numbering.
+    fn scattered(p: u32, n: usize) -> u32 {
+        (p as usize * 7919 % n) as u32
+    }
+
     #[test]
-    fn far_reaching_numbering_gives_the_same_bits_on_any_split_and_the_right_forces() {
-        let (mesh, x, v) = scrambled();
+    fn a_numbering_that_reaches_back_splits_with_the_same_bits_and_the_right_forces() {
+        let (mesh, x, v) = renumbered(reversed_in_runs);
         let links = mesh.links.as_ref().expect("a mesh has links");
-        let n = x.nx();
-        let whole = EdgeSprings::new(&mesh, links, n);
+        let whole = EdgeSprings::new(&mesh, links, x.nx());
         assert!(
-            whole.halo > 10,
-            "the numbering reaches far: {} blocks",
+            (3..8).contains(&whole.halo),
+            "reaches back {} blocks",
             whole.halo
         );
+        same_bits_and_forces(&mesh, &whole, &x, &v, &[2048, 2560, 3000]);
+    }
+
+    #[test]
+    fn a_numbering_that_reaches_far_gets_long_tasks_and_the_right_forces() {
+        let (mesh, x, v) = renumbered(scattered);
+        let links = mesh.links.as_ref().expect("a mesh has links");
+        let whole = EdgeSprings::new(&mesh, links, x.nx());
+        assert!(whole.halo > 10, "reaches back {} blocks", whole.halo);
+        let split = EdgeSprings::new(&mesh, links, 1024);
+        assert!(split.chunk >= whole.halo * BLOCK && split.tasks() <= 2);
+        same_bits_and_forces(&mesh, &whole, &x, &v, &[1024]);
+    }
+
+    /// `whole` (one task) and each of `chunks` on two threads give the
+    /// same bits, with and without dampers and broken springs, and the
+    /// spring list's forces.
+    fn same_bits_and_forces(
+        mesh: &Mesh,
+        whole: &EdgeSprings,
+        x: &Field3,
+        v: &Field3,
+        chunks: &[usize],
+    ) {
+        let links = mesh.links.as_ref().expect("a mesh has links");
+        let n = x.nx();
+        assert_eq!(whole.tasks(), 1);
         let mut alive = vec![true; mesh.springs.len()];
         for s in (0..alive.len()).step_by(7) {
             alive[s] = false;
         }
+        let bits = |f: &[f64]| f.iter().map(|g| g.to_bits()).collect::<Vec<_>>();
         for (kd, alive) in [(0.0, &[][..]), (0.5, &alive[..])] {
-            let damper = (kd > 0.0).then_some((kd, &v));
+            let damper = (kd > 0.0).then_some((kd, v));
             let mut one = vec![0.0; whole.scratch_len()];
-            whole.gather(&x, damper, alive, &mut one);
-            for chunk in [BLOCK, 3 * BLOCK, 1000] {
-                let split = EdgeSprings::new(&mesh, links, chunk);
+            whole.gather(x, damper, alive, &mut one);
+            let one = &one[..3 * n];
+            for &chunk in chunks {
+                let split = EdgeSprings::new(mesh, links, chunk);
+                assert!(chunk < 2048 || split.tasks() > 1, "chunks of {chunk} split");
                 let mut many = vec![1.0; split.scratch_len()];
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(2)
                     .build()
                     .expect("a pool")
-                    .install(|| split.gather(&x, damper, alive, &mut many));
-                let bits = |f: &[f64]| f.iter().map(|g| g.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&one), bits(&many), "chunks of {chunk}, kd {kd}");
+                    .install(|| split.gather(x, damper, alive, &mut many));
+                assert_eq!(
+                    bits(one),
+                    bits(&many[..3 * n]),
+                    "chunks of {chunk}, kd {kd}"
+                );
             }
-            let want = by_the_list(&mesh.springs, &x, &v, kd, alive);
+            let want = by_the_list(&mesh.springs, x, v, kd, alive);
             let scale = want.iter().fold(0.0f64, |m, f| m.max(f.abs()));
             let worst = one
                 .iter()
