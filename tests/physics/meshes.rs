@@ -241,6 +241,8 @@ fn a_mesh_of_more_than_4096_vertices_gives_the_same_bits_on_one_and_two_threads(
             one.mesh().particles()
         );
         assert_eq!(two.threads(), 2, "the mesh splits");
+        let tasks = two.forces().edges.as_ref().map(|e| e.tasks());
+        assert!(tasks > Some(2), "the springs split: {tasks:?} tasks");
         one.advance(30).expect("stable");
         two.advance(30).expect("stable");
         assert_eq!(one.state().hash(), two.state().hash(), "{method:?}");

@@ -125,8 +125,8 @@ impl EdgeSprings {
         3 * self.n + 4 * self.tasks() * self.ring_places()
     }
 
-    /// Tasks of a pass.
-    fn tasks(&self) -> usize {
+    /// Tasks of a pass (ranges of vertices for any thread).
+    pub fn tasks(&self) -> usize {
         self.n.div_ceil(self.chunk)
     }
 
