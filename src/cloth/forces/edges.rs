@@ -94,7 +94,7 @@ impl EdgeSprings {
                 halo = halo.max(links.other[e] as usize / BLOCK - p / BLOCK);
             }
         }
-        let ring = (halo + 1).min(blocks.max(1));
+        let ring = ring_blocks(halo, n);
         let zero = ring * slots * BLOCK;
         let mut back = vec![zero as u32; blocks * bslots * BLOCK];
         for q in 0..n {
@@ -133,12 +133,7 @@ impl EdgeSprings {
     /// Places in a task's ring: each block's forward entries, and the
     /// zero place.
     fn ring_places(&self) -> usize {
-        self.ring_blocks() * self.slots * BLOCK + 1
-    }
-
-    /// Blocks in the ring of kept forces.
-    fn ring_blocks(&self) -> usize {
-        (self.halo + 1).min(self.n.div_ceil(BLOCK).max(1))
+        ring_blocks(self.halo, self.n) * self.slots * BLOCK + 1
     }
 
     /// Every vertex's spring force at `x` into `out` (`3 n`: x, y, z of all
@@ -168,7 +163,7 @@ impl EdgeSprings {
     }
 
     /// The forces of vertices `a..a + f.len()` into `f`, with `ring` as
-    /// this thread's ring.
+    /// this task's ring.
     fn task(
         &self,
         a: usize,
@@ -183,7 +178,7 @@ impl EdgeSprings {
         let pos = x.row(0);
         let vel = damper.map(|(kd, v)| (kd, v.row(0)));
         let fast = vel.is_none() && alive.is_empty();
-        let blocks = self.ring_blocks();
+        let blocks = ring_blocks(self.halo, n);
         let places = self.ring_places();
         ring[places - 1] = [0.0; 4];
         let mut partner = [[0.0; BLOCK]; 3];
@@ -284,6 +279,12 @@ fn task_len(chunk: usize, halo: usize) -> usize {
 /// pass reads one contiguous stream.
 fn entry(slots: usize, p: usize, s: usize) -> usize {
     ((p / BLOCK) * slots + s) * BLOCK + p % BLOCK
+}
+
+/// Blocks in a ring of kept forces, for springs reaching `halo` blocks
+/// among `n` vertices.
+fn ring_blocks(halo: usize, n: usize) -> usize {
+    (halo + 1).min(n.div_ceil(BLOCK).max(1))
 }
 
 /// The vertex whose link is stored at `at` (the inverse of [`entry`]).
