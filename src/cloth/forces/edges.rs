@@ -233,7 +233,10 @@ impl EdgeSprings {
 /// slot by slot, the kept forces of its backward links: `back` is the
 /// block's backward entries (every slot's [`BLOCK`] places, each naming a
 /// place of `ring`; the zero place in padding). A kept force is `[x, y,
-/// z, 0]`, one vector load; a vertex's sum stays in a register.
+/// z, 0]`, one vector load. [`LANES`] vertices are summed side by side,
+/// each in a register: their additions are independent, where one vertex
+/// at a time each addition would wait for the one before. Each vertex
+/// still adds its own terms in slot order.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma"))]
 fn sum_block(fwd: &[[f64; 4]], back: &[u32], ring: &[[f64; 4]], f: [&mut [f64]; 3]) {
     let [fx, fy, fz] = f;
@@ -242,25 +245,37 @@ fn sum_block(fwd: &[[f64; 4]], back: &[u32], ring: &[[f64; 4]], f: [&mut [f64]; 
         return;
     };
     let (fy, fz) = (&mut fy[..len], &mut fz[..len]);
-    for m in 0..len {
-        let mut acc = [0.0f64; 4];
-        for g in fwd.iter().skip(m).step_by(BLOCK) {
-            for c in 0..4 {
-                acc[c] += g[c];
+    let mut m0 = 0;
+    while m0 < len {
+        let lanes = LANES.min(len - m0);
+        let mut acc = [[0.0f64; 4]; LANES];
+        for slot in fwd.chunks_exact(BLOCK) {
+            for (a, g) in acc.iter_mut().zip(&slot[m0..m0 + lanes]) {
+                for c in 0..4 {
+                    a[c] += g[c];
+                }
             }
         }
-        for e in back.iter().skip(m).step_by(BLOCK) {
-            // In range by construction; the clamp tells the compiler so.
-            let g = &ring[(*e as usize).min(last)];
-            for c in 0..4 {
-                acc[c] -= g[c];
+        for slot in back.chunks_exact(BLOCK) {
+            for (a, e) in acc.iter_mut().zip(&slot[m0..m0 + lanes]) {
+                // In range by construction; the clamp tells the compiler so.
+                let g = &ring[(*e as usize).min(last)];
+                for c in 0..4 {
+                    a[c] -= g[c];
+                }
             }
         }
-        fx[m] = acc[0];
-        fy[m] = acc[1];
-        fz[m] = acc[2];
+        for (i, a) in acc.iter().take(lanes).enumerate() {
+            fx[m0 + i] = a[0];
+            fy[m0 + i] = a[1];
+            fz[m0 + i] = a[2];
+        }
+        m0 += lanes;
     }
 }
+
+/// Vertices [`sum_block`] sums side by side.
+const LANES: usize = 8;
 
 /// Vertices per block of the passes: the partners' positions of one slot
 /// for a block stay in the L1 cache.
