@@ -2464,10 +2464,9 @@ components:
           default: false
         threads:
           type: integer
-          description: Worker threads that step the cloth, 1 to 16. More than one only pays on large grids (a few thousand particles and up).
+          description: 'Worker threads that step the cloth, 1 to 16 (the bits do not depend on them). Absent: by size, one below 4096 particles (a second thread costs more than it saves there) and this server''s cores, at most 16, from 4096 up. The session''s view says which.'
           minimum: 1
           maximum: 16
-          default: 1
         strict_realtime:
           type: boolean
           description: A realtime session whose realtime estimate says it cannot keep up is refused (422 `cannot_keep_up`) instead of made with a warning.
@@ -3310,7 +3309,7 @@ components:
     SessionView:
       type: object
       description: 'A session as the API shows it: its settings, and its live state at the moment of the request.'
-      required: [id, mode, speed, fps, nx, ny, particles, clients, recording, stream, replica, url, stream_url, warnings, status, step, time, realtime_factor, steps_per_second, latest, reason, pinned]
+      required: [id, mode, speed, fps, threads, nx, ny, particles, clients, recording, stream, replica, url, stream_url, warnings, status, step, time, realtime_factor, steps_per_second, latest, reason, pinned]
       properties:
         id:
           type: string
@@ -3350,6 +3349,11 @@ components:
         fps:
           type: number
           description: Realtime frames per second, as created.
+        threads:
+          type: integer
+          description: The worker threads it steps on, as asked or, when the request named none, chosen by its size.
+          minimum: 1
+          maximum: 16
         nx:
           type: integer
           description: Particles along i.

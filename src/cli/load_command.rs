@@ -145,7 +145,7 @@ async fn run(a: LoadArgs) -> anyhow::Result<()> {
                     speed: 1.0,
                     fps: a.fps,
                     record: false,
-                    threads: 1,
+                    threads: Some(1),
                     strict_realtime: false,
                 },
                 &crate::store::Principal::anyone(),

@@ -124,6 +124,8 @@ pub struct SessionView {
     pub mode: Mode,
     pub speed: f64,
     pub fps: f64,
+    /// The worker threads it steps on.
+    pub threads: usize,
     pub nx: usize,
     pub ny: usize,
     pub particles: usize,
@@ -173,6 +175,7 @@ fn view(state: &AppState, s: &Session) -> SessionView {
         mode: s.mode,
         speed: s.speed,
         fps: s.fps,
+        threads: s.threads,
         nx: s.nx,
         ny: s.ny,
         particles: s.particles(),

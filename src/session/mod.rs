@@ -33,6 +33,7 @@ use tokio::sync::{broadcast, oneshot, watch};
 
 pub use frame::{Event, Frame, Status, hex as frame_hash};
 
+use crate::cloth::par::PARALLEL_MIN_PARTICLES;
 use crate::cloth::{ClothSpec, Observables, Params, Simulation, SpecError};
 use crate::store::{Principal, RunKind, RunQuery, RunRecord, Store};
 
@@ -203,9 +204,11 @@ pub struct CreateRequest {
     /// `record_interval` of a realtime one. Default false.
     #[serde(default)]
     pub record: bool,
-    /// Worker threads for stepping (large grids). Default 1.
-    #[serde(default = "one_thread")]
-    pub threads: usize,
+    /// Worker threads for stepping, 1 to 16. Default: by size
+    /// ([`threads_for`]), one below 4096 particles and this server's
+    /// cores (at most 16) from there up.
+    #[serde(default)]
+    pub threads: Option<usize>,
     /// A realtime session that cannot keep up (its realtime estimate) is
     /// refused (422 `cannot_keep_up`) instead of made with a warning.
     /// Default false.
@@ -280,9 +283,23 @@ fn one() -> f64 {
 fn sixty() -> f64 {
     60.0
 }
-fn one_thread() -> usize {
-    1
+
+/// The threads a session of `particles` steps on when its request names
+/// none: one below [`PARALLEL_MIN_PARTICLES`] (where a second thread costs
+/// more than it saves, and the step runs as one task anyway), else every
+/// core of this machine, at most [`MAX_THREADS`].
+pub fn threads_for(particles: usize) -> usize {
+    if particles < PARALLEL_MIN_PARTICLES {
+        1
+    } else {
+        std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .clamp(1, MAX_THREADS)
+    }
 }
+
+/// The most worker threads a session may ask for.
+pub const MAX_THREADS: usize = 16;
 
 /// A change of the wind: any of its velocity (m/s), viscosity (kg/s) and
 /// gusts on or off (`PUT .../wind` and the stream's `wind` operation).
@@ -411,7 +428,7 @@ fn again(
         speed: speed.unwrap_or(o.speed),
         fps: fps.unwrap_or(o.fps),
         record: false,
-        threads: threads.unwrap_or(o.threads),
+        threads: Some(threads.unwrap_or(o.threads)),
         strict_realtime: false,
     }
 }
@@ -470,6 +487,8 @@ pub struct Session {
     pub realtime_estimate: Option<RealtimeEstimate>,
     pub spec: ClothSpec,
     pub mode: Mode,
+    /// The worker threads it steps on (asked, or by size: [`threads_for`]).
+    pub threads: usize,
     pub speed: f64,
     pub fps: f64,
     pub nx: usize,
@@ -845,7 +864,11 @@ impl Registry {
         self.launch(create, launch)
     }
 
-    fn launch(&self, req: CreateRequest, mut how: Launch) -> Result<Arc<Session>, SessionError> {
+    fn launch(
+        &self,
+        mut req: CreateRequest,
+        mut how: Launch,
+    ) -> Result<Arc<Session>, SessionError> {
         if self.shutting_down.load(Ordering::Acquire) {
             return Err(SessionError::ShuttingDown);
         }
@@ -869,13 +892,15 @@ impl Registry {
                 format!("must be between 1 and 240, got {}", req.fps),
             ));
         }
-        if !(1..=16).contains(&req.threads) {
+        let n = params.particles();
+        let threads = req.threads.unwrap_or_else(|| threads_for(n));
+        if !(1..=MAX_THREADS).contains(&threads) {
             return Err(invalid(
                 "threads",
-                format!("must be between 1 and 16, got {}", req.threads),
+                format!("must be between 1 and {MAX_THREADS}, got {threads}"),
             ));
         }
-        let n = params.particles();
+        req.threads = Some(threads);
         if n > self.limits.max_particles_per_session {
             return Err(invalid(
                 "spec.grid",
@@ -887,7 +912,7 @@ impl Registry {
         }
         // Measured before the session exists: its copy steps alone.
         let estimate = (req.mode == Mode::Realtime)
-            .then(|| realtime_estimate::estimate(&params, req.threads, req.speed))
+            .then(|| realtime_estimate::estimate(&params, threads, req.speed))
             .flatten();
         if let Some(e) = &estimate
             && req.strict_realtime
@@ -897,8 +922,8 @@ impl Registry {
         }
         let from_state = how.start.is_some() || how.script.catch_up.is_some();
         let sim = match how.start.take() {
-            None => Simulation::new(params, req.threads),
-            Some(body) => Simulation::restore(params, req.threads, &body)
+            None => Simulation::new(params, threads),
+            Some(body) => Simulation::restore(params, threads, &body)
                 .map_err(|e| invalid("id", format!("its checkpoint does not fit its spec: {e}")))?,
         };
         let id = self
@@ -974,7 +999,7 @@ impl Registry {
             mode: req.mode,
             speed: req.speed,
             fps: req.fps,
-            threads: req.threads,
+            threads,
             unpaced: how.unpaced,
             replay_of: how.replay_of,
             fork_of: how.fork_of,

@@ -128,3 +128,28 @@ async fn a_session_that_cannot_keep_up_is_warned_or_refused_and_one_that_can_is_
     assert!(batch.get("realtime_estimate").is_none(), "{batch}");
     assert_eq!(batch["warnings"], json!([]));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_large_session_steps_on_every_core_by_default_and_a_small_one_on_one() {
+    let server = common::serve_in_process(Default::default()).await;
+    let base = format!("http://{}", server.addr);
+    let client = reqwest::Client::new();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // 64 x 64 = 4096 particles: the size from which a step splits.
+    for (n, threads, want) in [
+        (64, None, cores.min(16)),
+        (63, None, 1),
+        (64, Some(1), 1),
+        (8, Some(2), 2),
+    ] {
+        let mut body = json!({ "spec": spec(n, 1e-3), "mode": "realtime" });
+        if let Some(t) = threads {
+            body["threads"] = json!(t);
+        }
+        let (status, v) = create(&client, &base, body).await;
+        assert_eq!(status, 201, "{v}");
+        delete(&client, &base, &v).await;
+        assert_eq!(v["threads"], want, "{n} x {n}, asked {threads:?}: {v}");
+        assert_eq!(v["realtime_estimate"]["threads"], want, "{v}");
+    }
+}
