@@ -135,6 +135,14 @@ if [[ $lint_and_test == 1 ]]; then
     bash scripts/check_metrics.sh target/debug/telar
 fi
 
+# (c5) The presets' realtime margins (tests/e2e/preset-margins.mjs), run on
+# the debug build only to keep the script working: it asserts no speed
+# here (the figures that count are a release build's, docs/speed.md).
+if [[ $lint_and_test == 1 ]]; then
+    step "tests/e2e/preset-margins.mjs (every preset accepted; debug figures)"
+    TELAR_BIN=target/debug/telar node tests/e2e/preset-margins.mjs
+fi
+
 # (d) The browser viewer, end to end, against the server just built.
 if [[ $lint_and_test == 1 ]]; then
     step "viewer end-to-end test (tests/e2e, headless chromium)"

@@ -23,12 +23,14 @@
 //! It keeps pairs apart at a fast impact, where the soft repulsion alone
 //! would let them pass through one another within a step.
 //!
-//! The hash: a uniform grid of cells of side `h`, hashed into a table of
+//! The hash: a uniform grid of cells of side `2 h`, hashed into a table of
 //! twice as many buckets as particles and filled by a counting sort (no
-//! allocation after the first step, no hash map). Every pair closer than
-//! `h` lies in neighbouring cells, so each particle looks at the 27 cells
-//! around its own. One thread, particles in flat order: the pair list and
-//! every sum are the same on every run.
+//! allocation after the first step, no hash map). A particle's partners
+//! closer than `h` lie, along each axis, in its own cell or the neighbour
+//! on the side of the cell's middle where the particle is (both, within
+//! [`MIDDLE`] of the middle, against rounding): 8 cells to look at, where
+//! cells of side `h` would need all 27 around. One thread, particles in
+//! flat order: the pair list and every sum are the same on every run.
 
 use std::time::Instant;
 
@@ -86,9 +88,27 @@ pub struct SelfCollision {
     pub timings: HashTimings,
 }
 
-/// The cell of a position.
-fn cell(x: Vector3<f64>, inv_h: f64) -> [i64; 3] {
-    [0, 1, 2].map(|c| (x[c] * inv_h).floor() as i64)
+/// The cell of a position, `inv` the inverse of the cells' side.
+fn cell(x: Vector3<f64>, inv: f64) -> [i64; 3] {
+    [0, 1, 2].map(|c| (x[c] * inv).floor() as i64)
+}
+
+/// How near the middle of its cell (in cells) a particle looks at both
+/// neighbours along an axis: far above the rounding of `x / (2 h)`.
+const MIDDLE: f64 = 1e-6;
+
+/// Along each axis, the cell offsets where the partners of a particle at
+/// `x` in cell `c` (of side `1 / inv`, twice the reach) can be: its own,
+/// and the neighbour on its side of the middle (both near the middle).
+fn reach(x: Vector3<f64>, c: [i64; 3], inv: f64) -> [([i64; 3], usize); 3] {
+    [0, 1, 2].map(|a| {
+        let f = x[a] * inv - c[a] as f64;
+        match (f < 0.5 + MIDDLE, f > 0.5 - MIDDLE) {
+            (true, true) => ([0, -1, 1], 3),
+            (true, false) => ([0, -1, 0], 2),
+            _ => ([0, 1, 0], 2),
+        }
+    })
 }
 
 /// The bucket of a cell in a table of `mask + 1` buckets (a power of two):
@@ -147,11 +167,11 @@ impl SelfCollision {
 
     /// Rebuild the hash at the positions `state.x`.
     fn build(&mut self, state: &State) {
-        let inv_h = 1.0 / self.params.thickness;
+        let inv = 0.5 / self.params.thickness;
         let mask = (self.start.len() - 2) as u64;
         self.start.fill(0);
         for (p, x) in state.x.iter().enumerate() {
-            let c = cell(x, inv_h);
+            let c = cell(x, inv);
             let b = hash(c, mask);
             self.bucket[p] = b;
             self.cells[p] = c;
@@ -181,18 +201,19 @@ impl SelfCollision {
     /// into `pairs`.
     fn query(&mut self) {
         let h = self.params.thickness;
-        let h2 = h * h;
+        let (h2, inv) = (h * h, 0.5 / h);
         let mask = (self.start.len() - 2) as u64;
         self.pairs.clear();
         for p in 0..self.bucket.len() {
             let (xp, c) = (self.pos[p], self.cells[p]);
+            let [(ox, nx), (oy, ny), (oz, nz)] = reach(xp, c, inv);
             // Each particle is in one cell: a bucket met twice (cells that
             // share it) yields each particle once, where its cell is visited.
-            for d in 0..27i64 {
+            for d in 0..nx * ny * nz {
                 let near = [
-                    c[0].wrapping_add(d % 3 - 1),
-                    c[1].wrapping_add((d / 3) % 3 - 1),
-                    c[2].wrapping_add(d / 9 - 1),
+                    c[0].wrapping_add(ox[d % nx]),
+                    c[1].wrapping_add(oy[(d / nx) % ny]),
+                    c[2].wrapping_add(oz[d / (nx * ny)]),
                 ];
                 let b = hash(near, mask);
                 let (lo, hi) = (
@@ -330,22 +351,41 @@ mod tests {
     use crate::cloth::spec::ClothSpec;
     use crate::cloth::state::Field3;
 
-    #[test]
-    fn the_hash_finds_exactly_the_unjoined_pairs_a_brute_force_search_finds() {
+    /// A 12 x 9 sheet's mesh and its self-collision at thickness `h`.
+    fn sheet(h: f64) -> (Mesh, SelfCollision) {
         let mut spec = ClothSpec::example();
         spec.grid.nx = 12;
         spec.grid.ny = 9;
         let params = Params::from_spec(&spec).expect("valid");
         let mesh = Mesh::new(&params);
+        let params = SelfCollisionParams {
+            thickness: h,
+            stiffness: 1.0,
+            min_distance: 0.6 * h,
+        };
+        let sc = SelfCollision::new(params, &mesh);
+        (mesh, sc)
+    }
+
+    /// Every pair `p < q` closer than `h` that no spring joins, by a
+    /// search over all pairs.
+    fn brute_force(sc: &SelfCollision, state: &State, h: f64) -> Vec<(u32, u32)> {
+        let n = state.x.iter().count();
+        let mut brute = Vec::new();
+        for p in 0..n {
+            for q in p + 1..n {
+                if (state.x.get(q) - state.x.get(p)).norm() < h && !sc.joined(p, q) {
+                    brute.push((p as u32, q as u32));
+                }
+            }
+        }
+        brute
+    }
+
+    #[test]
+    fn the_hash_finds_exactly_the_unjoined_pairs_a_brute_force_search_finds() {
         let h = 0.3;
-        let mut sc = SelfCollision::new(
-            SelfCollisionParams {
-                thickness: h,
-                stiffness: 1.0,
-                min_distance: 0.6 * h,
-            },
-            &mesh,
-        );
+        let (mesh, mut sc) = sheet(h);
         // A crumpled cloth: pseudo-random positions in a 1 m box, some far out.
         let n = mesh.particles();
         let mut x = Field3::zeros(mesh.nx, mesh.ny);
@@ -366,18 +406,41 @@ mod tests {
         };
         sc.build(&state);
         sc.query();
-        let mut brute = Vec::new();
-        for p in 0..n {
-            for q in p + 1..n {
-                if (state.x.get(q) - state.x.get(p)).norm() < h && !sc.joined(p, q) {
-                    brute.push((p as u32, q as u32));
-                }
-            }
-        }
+        let brute = brute_force(&sc, &state, h);
         assert!(brute.len() > 50, "a test with pairs: {}", brute.len());
         assert_eq!(sc.pairs, brute);
         // Spring neighbours are never pairs: (1, 0) and (1, 1) are joined
         // in topology 8, (2, 0) is not.
         assert!(sc.joined(0, 1) && sc.joined(0, mesh.nx + 1) && !sc.joined(0, 2));
+    }
+
+    #[test]
+    fn pairs_just_within_reach_across_cell_walls_are_found() {
+        let h = 0.05;
+        let (mesh, mut sc) = sheet(h);
+        // Particle p + 54 (four and a half rows on: no spring) a hair
+        // closer than h to p, in every direction, p near cell walls and
+        // middles of the 2 h cells, some far from the origin.
+        let mut x = Field3::zeros(mesh.nx, mesh.ny);
+        for p in 0..54 {
+            let t = p as f64;
+            let near = [0.0, 0.5, 1.0, 0.25][p % 4] * 2.0 * h;
+            let far = if p % 5 == 0 { 1000.0 } else { -3.0 };
+            let at = Vector3::new(far + near, 7.0 * h + near, -near);
+            let dir = Vector3::new(t.sin(), (1.7 * t).cos(), (0.3 * t).sin() - 0.5).normalize();
+            x.set(p, at);
+            x.set(p + 54, at + dir * (h * (1.0 - 1e-9)));
+        }
+        let state = State {
+            x,
+            v: Field3::zeros(mesh.nx, mesh.ny),
+        };
+        sc.build(&state);
+        sc.query();
+        let brute = brute_force(&sc, &state, h);
+        for p in 0..54u32 {
+            assert!(brute.contains(&(p, p + 54)), "the pair ({p}, {})", p + 54);
+        }
+        assert_eq!(sc.pairs, brute);
     }
 }
