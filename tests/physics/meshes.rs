@@ -262,6 +262,17 @@ fn errors_of(mesh: serde_json::Value, pins: serde_json::Value) -> String {
     }
 }
 
+/// A disc of `n` triangles around vertex 0: `n` springs at its centre.
+fn fan(n: usize) -> serde_json::Value {
+    let mut vertices = vec![[0.0, 0.0, 0.0]];
+    for i in 0..n {
+        let a = std::f64::consts::TAU * i as f64 / n as f64;
+        vertices.push([a.cos(), 0.0, a.sin()]);
+    }
+    let triangles: Vec<[usize; 3]> = (0..n).map(|i| [0, (i + 1) % n + 1, i + 1]).collect();
+    serde_json::json!({"vertices": vertices, "triangles": triangles})
+}
+
 #[test]
 fn bad_meshes_are_refused_naming_the_problem_and_where() {
     use serde_json::json;
@@ -413,6 +424,12 @@ fn bad_meshes_are_refused_naming_the_problem_and_where() {
             none.clone(),
             "mesh.transform.scale: must be greater than 0",
         ),
+        (
+            "a vertex with too many springs",
+            fan(200),
+            none.clone(),
+            "mesh.vertices[0]: has 200 springs, more than the 128 a vertex may have",
+        ),
     ];
     assert!(cases.len() >= 15);
     for (what, mesh, pins, expected) in cases {
@@ -422,6 +439,8 @@ fn bad_meshes_are_refused_naming_the_problem_and_where() {
             "{what}: expected {expected:?} in {e:?}"
         );
     }
+    // The limit itself is allowed: 128 springs at the centre.
+    assert_eq!(errors_of(fan(128), serde_json::json!({})), "valid");
     // Grid and mesh at once.
     let mut both = serde_json::to_value(ClothSpec::example()).expect("json");
     both["mesh"] = serde_json::json!({"builtin": "disc"});

@@ -25,6 +25,11 @@ pub const MAX_MESH_VERTICES: usize = 1 << 20;
 pub const MAX_MESH_TRIANGLES: usize = 1 << 21;
 /// Longest OBJ text or base64 glTF a spec may carry, bytes.
 pub const MAX_MESH_BYTES: usize = 32 << 20;
+/// Most springs at one vertex (edges and bends): a fan of 64 triangles
+/// around a vertex gives it 128. The springs are stored padded to the
+/// most any vertex has, so one vertex with very many would cost memory
+/// for every vertex.
+pub const MAX_VERTEX_SPRINGS: usize = 128;
 
 /// Vertices, triangles and groups before they are checked.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -428,6 +433,28 @@ impl Checker {
                 self.fail(f, message);
                 return None;
             }
+        }
+        let mut at = vec![0usize; surface.vertices.len()];
+        for l in &surface.links {
+            at[l.a as usize] += 1;
+            at[l.b as usize] += 1;
+        }
+        if let Some(q) = at.iter().position(|&c| c > MAX_VERTEX_SPRINGS) {
+            let naming = Naming {
+                field,
+                vertex_lines: &vertex_lines,
+                triangle_lines: &triangle_lines,
+            };
+            let (f, message) = naming.vertex(
+                q,
+                format!(
+                    "has {} springs, more than the {MAX_VERTEX_SPRINGS} a vertex may have \
+                     (split the triangles around it)",
+                    at[q]
+                ),
+            );
+            self.fail(f, message);
+            return None;
         }
         if let Some(d) = m.areal_density {
             surface.masses = Some(lumped_masses(&surface, d));
