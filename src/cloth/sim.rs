@@ -112,6 +112,10 @@ pub struct Simulation {
     limiter: Option<StrainLimiter>,
     last_correction: Option<Correction>,
     tearer: Option<Tearer>,
+    /// Per spring of the mesh's list, where its ends' x components are in
+    /// a field (`Field3::index(p, 0)`): made when the dampers' power is
+    /// first summed, so that the sum divides no indices.
+    spring_ends: Vec<[usize; 2]>,
 }
 
 impl Simulation {
@@ -172,6 +176,7 @@ impl Simulation {
             limiter,
             last_correction: None,
             tearer,
+            spring_ends: Vec::new(),
         }
     }
 
@@ -484,10 +489,19 @@ impl Simulation {
         let mut damper_power = 0.0;
         if self.forces.damper > 0.0 {
             let (x, sp) = (&self.state.x, &self.mesh.springs);
-            for s in (0..sp.len()).filter(|&s| self.forces.is_alive(s)) {
-                let (a, b) = (sp.a[s] as usize, sp.b[s] as usize);
-                let d = x.get(b) - x.get(a);
-                let rate = (v.get(b) - v.get(a)).dot(&d) / d.norm();
+            if self.spring_ends.len() != sp.len() {
+                self.spring_ends = (0..sp.len())
+                    .map(|s| [x.index(sp.a[s] as usize, 0), x.index(sp.b[s] as usize, 0)])
+                    .collect();
+            }
+            let (nx, xs, vs) = (x.nx(), x.flat(), v.flat());
+            let at = |f: &[f64], p: usize| nalgebra::Vector3::new(f[p], f[p + nx], f[p + 2 * nx]);
+            for (s, &[a, b]) in self.spring_ends.iter().enumerate() {
+                if !self.forces.is_alive(s) {
+                    continue;
+                }
+                let d = at(xs, b) - at(xs, a);
+                let rate = (at(vs, b) - at(vs, a)).dot(&d) / d.norm();
                 damper_power += self.forces.damper * rate * rate;
             }
         }
