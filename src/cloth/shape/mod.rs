@@ -25,10 +25,12 @@ pub const MAX_MESH_VERTICES: usize = 1 << 20;
 pub const MAX_MESH_TRIANGLES: usize = 1 << 21;
 /// Longest OBJ text or base64 glTF a spec may carry, bytes.
 pub const MAX_MESH_BYTES: usize = 32 << 20;
-/// Most springs at one vertex (edges and bends): a fan of 64 triangles
-/// around a vertex gives it 128. The springs are stored padded to the
-/// most any vertex has, so one vertex with very many would cost memory
-/// for every vertex.
+/// Most springs at one vertex (edges and bends): the hub of a fan of 128
+/// triangles has 128 (its edges; the bends across them join rim
+/// vertices), the pole of a 64-segment UV sphere up to 128 (64 edges,
+/// and a bend across each to the next ring). The springs are stored padded
+/// to the most any vertex has, so one vertex with very many would cost
+/// memory for every vertex.
 pub const MAX_VERTEX_SPRINGS: usize = 128;
 
 /// Vertices, triangles and groups before they are checked.
